@@ -1,0 +1,13 @@
+#pragma once
+/// @file contourlab.hpp
+/// Everything an embedder needs: `#include <contourlab/contourlab.hpp>`.
+
+#include "contourlab/axis_model.hpp"
+#include "contourlab/controller.hpp"
+#include "contourlab/error.hpp"
+#include "contourlab/machine.hpp"
+#include "contourlab/path.hpp"
+#include "contourlab/plant.hpp"
+#include "contourlab/simulation.hpp"
+#include "contourlab/types.hpp"
+#include "contourlab/version.hpp"

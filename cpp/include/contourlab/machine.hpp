@@ -1,0 +1,40 @@
+#pragma once
+/// @file machine.hpp
+/// A machine: its servo axes (plant truth, design model, P gain, sensor and drive limits) and
+/// its control timing. Read-only during a simulation.
+
+#include <cstdint>
+#include <vector>
+
+#include "contourlab/axis_model.hpp"
+#include "contourlab/plant.hpp"
+
+namespace contourlab {
+
+/// One servo axis.
+struct AxisConfig {
+    char name = 'X';          ///< axis letter
+    int path_coordinate = 0;  ///< which path coordinate it drives: 0 X, 1 Y, 2 Z, -1 none
+    double kp = 0.5;          ///< position-loop gain, V/mm
+    AxisPlantParams plant;    ///< the simulated truth
+    DesignModel design;       ///< what the controller believes
+    double encoder_resolution_mm = 0;  ///< position quantisation, mm (0: ideal sensor)
+    double command_limit_v = 0;        ///< |Vc| saturation, V (0: none)
+    double noise_std_mm = 0;           ///< standard deviation of position-sensor noise, mm
+};
+
+/// The machine as the simulation sees it.
+struct MachineModel {
+    std::vector<AxisConfig> axes;
+    double ts = 1e-3;       ///< control period, s
+    double substep = 2e-4;  ///< RK4 sub-step of the plant, s (Ts is split into equal sub-steps no longer than this)
+    std::uint64_t seed = 0; ///< seed of the sensor-noise generator
+
+    int axis_count() const { return static_cast<int>(axes.size()); }
+    /// Number of RK4 sub-steps per control period.
+    int substeps() const;
+    /// Check every field; throws Error naming the axis and field.
+    void validate() const;
+};
+
+}  // namespace contourlab

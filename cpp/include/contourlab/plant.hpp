@@ -1,0 +1,49 @@
+#pragma once
+/// @file plant.hpp
+/// The simulated "truth" of one servo axis: its closed velocity loop (paper eq. 22 or the
+/// first-order loop), with the optional non-ideal effects of DESIGN.md section 3.
+
+#include <cstdint>
+
+namespace contourlab {
+
+/// Order of the velocity-loop model used as the plant.
+enum class PlantOrder : std::uint8_t {
+    first = 1,   ///< tau v' + v = kv Vc
+    second = 2,  ///< v'' + 2 zeta wn v' + wn^2 v = kv wn^2 Vc
+};
+
+/// Parameters of one axis's plant. Disturbances are expressed as an equivalent velocity
+/// command in volts that subtracts from Vc at the input of the velocity loop.
+struct AxisPlantParams {
+    PlantOrder order = PlantOrder::second;
+    double kv = 75.0;        ///< steady-state velocity gain, (mm/s)/V
+    double wn = 6389.5;      ///< natural frequency (second order), rad/s
+    double zeta = 0.5731;    ///< damping ratio (second order)
+    double tau = 0.0003;     ///< time constant (first order), s
+    double coulomb_v = 0;    ///< Coulomb friction, V, opposing the direction of motion
+    double viscous_v_per_mm_s = 0;  ///< viscous friction, V per mm/s
+    double load_step_v = 0;  ///< step load from load_step_time_s on, V
+    double load_step_time_s = 0;   ///< when the step load starts, s
+    double load_sine_v = 0;  ///< amplitude of a sinusoidal load, V
+    double load_sine_hz = 0; ///< frequency of the sinusoidal load, Hz
+};
+
+/// State of one axis: position (mm), velocity (mm/s), acceleration (mm/s^2; unused by the
+/// first-order plant).
+struct AxisPlantState {
+    double p = 0, v = 0, a = 0;
+};
+
+/// Equivalent disturbance (V) acting on the axis at time t (s) in state s.
+double disturbance_v(const AxisPlantParams& params, const AxisPlantState& s, double t);
+
+/// Advance one axis by one classical RK4 step of length h (s) under the held command vc (V),
+/// starting at time t (s). The disturbance is evaluated at the start of the step and held
+/// over it (friction's sign change would make the ODE stiff otherwise).
+void rk4_step(const AxisPlantParams& params, AxisPlantState& state, double vc, double t, double h);
+
+/// Check a parameter set; throws Error naming the bad field.
+void validate(const AxisPlantParams& params);
+
+}  // namespace contourlab

@@ -1,0 +1,41 @@
+#include "contourlab/machine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "contourlab/error.hpp"
+#include "contourlab/types.hpp"
+
+namespace contourlab {
+
+int MachineModel::substeps() const {
+    return std::max(1, static_cast<int>(std::ceil(ts / substep - 1e-9)));
+}
+
+void MachineModel::validate() const {
+    if (axes.empty() || axis_count() > kMaxAxes)
+        throw Error("machine: needs 1 to " + std::to_string(kMaxAxes) + " axes, got " + std::to_string(axis_count()));
+    if (!(ts > 0) || !std::isfinite(ts)) throw Error("machine: ts must be a positive number of seconds");
+    if (!(substep > 0) || !std::isfinite(substep)) throw Error("machine: substep must be a positive number of seconds");
+    for (const AxisConfig& axis : axes) {
+        const std::string where = std::string("machine: axis ") + axis.name + ": ";
+        try {
+            contourlab::validate(axis.plant);
+        } catch (const Error& e) {
+            throw Error(where + e.what());
+        }
+        if (!std::isfinite(axis.kp) || axis.kp < 0) throw Error(where + "kp must be a finite gain >= 0, V/mm");
+        if (axis.path_coordinate < -1 || axis.path_coordinate > 2) throw Error(where + "path_coordinate must be -1, 0, 1 or 2");
+        if (!(axis.design.tau > 0) || !std::isfinite(axis.design.tau)) throw Error(where + "design tau must be positive, s");
+        if (!(axis.design.kv > 0) || !std::isfinite(axis.design.kv)) throw Error(where + "design kv must be positive, (mm/s)/V");
+        if (!(axis.encoder_resolution_mm >= 0) || !std::isfinite(axis.encoder_resolution_mm))
+            throw Error(where + "encoder_resolution_mm must be >= 0");
+        if (!(axis.command_limit_v >= 0) || !std::isfinite(axis.command_limit_v))
+            throw Error(where + "command_limit_v must be >= 0 (0: no limit)");
+        if (!(axis.noise_std_mm >= 0) || !std::isfinite(axis.noise_std_mm)) throw Error(where + "noise_std_mm must be >= 0");
+    }
+}
+
+}  // namespace contourlab

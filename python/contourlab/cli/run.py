@@ -1,0 +1,34 @@
+"""``contourlab run PROGRAM``: plan and simulate one program under one controller."""
+
+from __future__ import annotations
+
+import sys
+
+from ..controllers import CONTROLLERS
+from .common import add_machine_options, add_tuning_options, controller_spec
+from .pipeline import load_and_plan, print_summary, simulate_with_progress, write_run_outputs, add_output_options
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "run",
+        help="simulate a G-code program under one controller",
+        description="Parse and plan a G-code program, simulate every servo axis at the machine's "
+        "control rate under one controller, and print the contour-error summary.",
+    )
+    p.add_argument("program", metavar="PROGRAM", help="G-code file (RS274/NGC, LinuxCNC dialect)")
+    add_machine_options(p)
+    p.add_argument("--controller", choices=CONTROLLERS, default="rhc" if "rhc" in CONTROLLERS else "p",
+                   help="controller (default: %(default)s)")
+    add_tuning_options(p)
+    add_output_options(p)
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    planned = load_and_plan(args)
+    spec = controller_spec(args.controller, args)
+    run = simulate_with_progress(planned, spec)
+    print_summary(planned, [run], sys.stdout)
+    write_run_outputs(args, planned, [run])
+    return 0

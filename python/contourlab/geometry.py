@@ -1,0 +1,29 @@
+"""The exact programmed path of a :class:`~contourlab.program.Program`, built in the C++ core.
+
+Geometry lives in one place: lines, circular and helical arcs, arc length, points, tangents
+and nearest points are all :class:`contourlab._core.Path`. This module only turns a
+program's columns into one.
+"""
+
+from __future__ import annotations
+
+from . import _core
+from .program import Program
+
+
+def build_path(program: Program) -> _core.Path:
+    """The exact path of a program, one segment per block (dwells and stops have zero length).
+
+    Parameters
+    ----------
+    program : Program
+        Parsed program; coordinates in mm.
+
+    Returns
+    -------
+    contourlab._core.Path
+        Segment ``i`` is block ``i``; ``path.lengths`` gives every block's length in mm.
+    """
+    return _core.Path.from_columns(
+        program.motion, program.start, program.end, program.center, program.normal_axis, program.turns
+    )

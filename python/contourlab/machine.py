@@ -1,0 +1,334 @@
+"""Machines: servo axes, their drive dynamics and limits, and the control timing.
+
+A machine is a preset shipped with the package (``Machine.preset("paper-xy")``) or a TOML
+file of the same fields (``Machine.from_toml(path)``): a ``[machine]`` table and one
+``[axes.X]`` table per axis. Units: mm, s, V.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from . import _core
+from .errors import UserError
+
+AXIS_LETTERS = "XYZABC"
+
+
+class MachineError(UserError):
+    """A machine file or value is invalid; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One servo axis: the plant truth, the controller's design model, the P gain, limits.
+
+    Attributes
+    ----------
+    name : str
+        Axis letter, X, Y, Z (driven by the program), or A, B, C (no path coordinate).
+    kp : float
+        Position-loop gain, V/mm.
+    plant_order : int
+        1 (first-order velocity loop) or 2 (second-order, paper eq. 22) as the simulated truth.
+    kv : float
+        Plant velocity-loop gain, (mm/s)/V.
+    wn : float
+        Plant natural frequency (second order), rad/s.
+    zeta : float
+        Plant damping ratio (second order).
+    tau : float
+        Plant time constant (first order), s.
+    design_tau, design_kv : float
+        The first-order design model the controller believes: s and (mm/s)/V.
+    max_velocity : float
+        Axis velocity limit for feed planning, mm/s (inf: none).
+    max_acceleration : float
+        Axis acceleration limit for feed planning, mm/s^2 (inf: none).
+    max_jerk : float
+        Axis jerk limit for S-curve planning, mm/s^3 (inf: none).
+    encoder_resolution : float
+        Position quantisation, mm (0: ideal).
+    command_limit : float
+        Velocity-command saturation, V (0: none).
+    noise_std : float
+        Position-sensor noise standard deviation, mm.
+    coulomb, viscous : float
+        Coulomb friction (V) and viscous friction (V per mm/s), as equivalent command.
+    load_step, load_step_time : float
+        Step load (V) from load_step_time (s) on.
+    load_sine, load_sine_hz : float
+        Sinusoidal load amplitude (V) and frequency (Hz).
+    """
+
+    name: str
+    kp: float = 0.5
+    plant_order: int = 2
+    kv: float = 75.0
+    wn: float = 6389.5
+    zeta: float = 0.5731
+    tau: float = 0.0003
+    design_tau: float = 0.0003
+    design_kv: float = 75.0
+    max_velocity: float = math.inf
+    max_acceleration: float = math.inf
+    max_jerk: float = math.inf
+    encoder_resolution: float = 0.0
+    command_limit: float = 0.0
+    noise_std: float = 0.0
+    coulomb: float = 0.0
+    viscous: float = 0.0
+    load_step: float = 0.0
+    load_step_time: float = 0.0
+    load_sine: float = 0.0
+    load_sine_hz: float = 0.0
+
+    @property
+    def path_coordinate(self) -> int:
+        """Index of the path coordinate (0 X, 1 Y, 2 Z) this axis drives, or -1."""
+        return "XYZ".index(self.name) if self.name in "XYZ" else -1
+
+    def to_core(self) -> _core.AxisConfig:
+        """The C++ core's view of this axis."""
+        a = _core.AxisConfig()
+        a.name = self.name
+        a.path_coordinate = self.path_coordinate
+        a.kp = self.kp
+        p = _core.AxisPlantParams()
+        p.order = _core.PlantOrder.first if self.plant_order == 1 else _core.PlantOrder.second
+        p.kv, p.wn, p.zeta, p.tau = self.kv, self.wn, self.zeta, self.tau
+        p.coulomb_v, p.viscous_v_per_mm_s = self.coulomb, self.viscous
+        p.load_step_v, p.load_step_time_s = self.load_step, self.load_step_time
+        p.load_sine_v, p.load_sine_hz = self.load_sine, self.load_sine_hz
+        a.plant = p
+        a.design = _core.DesignModel(self.design_tau, self.design_kv)
+        a.encoder_resolution_mm = self.encoder_resolution
+        a.command_limit_v = self.command_limit
+        a.noise_std_mm = self.noise_std
+        return a
+
+
+@dataclass(frozen=True)
+class Machine:
+    """A machine: its axes, control timing and planning limits.
+
+    Attributes
+    ----------
+    name : str
+        Preset name or file stem.
+    axes : tuple of Axis
+        One to six axes, each letter at most once.
+    ts : float
+        Control period, s.
+    substep : float
+        Longest RK4 sub-step of the plant, s.
+    rapid_rate : float
+        G0 speed, mm/s.
+    max_feed : float
+        Highest programmed feed honoured, mm/s (higher F is clamped, with a warning).
+    junction_deviation : float
+        Corner-speed parameter delta of the junction-deviation rule, mm.
+    profile : str
+        ``"trapezoid"`` or ``"scurve"`` (jerk-limited) feed profiles.
+    seed : int
+        Seed for sensor noise.
+    """
+
+    name: str
+    axes: tuple[Axis, ...]
+    ts: float = 1e-3
+    substep: float = 2e-4
+    rapid_rate: float = 500.0
+    max_feed: float = 500.0
+    junction_deviation: float = 0.01
+    profile: str = "trapezoid"
+    seed: int = 0
+    description: str = ""
+
+    def __post_init__(self):
+        _validate_machine(self, where=f"machine {self.name!r}")
+
+    @property
+    def axis_names(self) -> str:
+        """Axis letters in order, e.g. ``"XYZ"``."""
+        return "".join(a.name for a in self.axes)
+
+    @property
+    def q(self) -> int:
+        """Number of axes."""
+        return len(self.axes)
+
+    @property
+    def path_coordinates(self) -> list[int]:
+        """Path coordinate (0 X, 1 Y, 2 Z) of every axis, -1 for A/B/C."""
+        return [a.path_coordinate for a in self.axes]
+
+    def axis(self, name: str) -> Axis:
+        """The axis with this letter; KeyError if the machine has none."""
+        for a in self.axes:
+            if a.name == name:
+                return a
+        raise KeyError(name)
+
+    def replace(self, **changes) -> "Machine":
+        """A copy with some machine fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def replace_axis(self, name: str, **changes) -> "Machine":
+        """A copy with some fields of one axis changed."""
+        axes = tuple(dataclasses.replace(a, **changes) if a.name == name else a for a in self.axes)
+        return dataclasses.replace(self, axes=axes)
+
+    def to_core(self) -> _core.MachineModel:
+        """The C++ core's view of this machine."""
+        m = _core.MachineModel()
+        m.axes = [a.to_core() for a in self.axes]
+        m.ts, m.substep, m.seed = self.ts, self.substep, self.seed
+        return m
+
+    @staticmethod
+    def preset_names() -> list[str]:
+        """Names of the presets that ship with the package."""
+        folder = resources.files("contourlab") / "machines"
+        return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+    @classmethod
+    def preset(cls, name: str) -> "Machine":
+        """A machine preset shipped with the package: ``paper-xy``, ``paper-xy-mismatch``, ``mill-xyz``, ..."""
+        resource = resources.files("contourlab") / "machines" / f"{name}.toml"
+        if not resource.is_file():
+            raise MachineError(f"unknown machine {name!r}; presets: {', '.join(cls.preset_names())}")
+        return cls.from_toml_text(resource.read_text(encoding="utf-8"), name=name, source=f"preset {name}")
+
+    @classmethod
+    def load(cls, name_or_file: str) -> "Machine":
+        """A preset by name, or a TOML file by path (anything ending in ``.toml``)."""
+        if name_or_file.endswith(".toml") or Path(name_or_file).is_file():
+            return cls.from_toml(name_or_file)
+        return cls.preset(name_or_file)
+
+    @classmethod
+    def from_toml(cls, path) -> "Machine":
+        """Read a machine file; MachineError names the file and the bad field."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise MachineError(f"{path}: cannot read machine file: {exc.strerror or exc}") from None
+        except UnicodeDecodeError:
+            raise MachineError(f"{path}: machine file is not UTF-8 text") from None
+        return cls.from_toml_text(text, name=path.stem, source=str(path))
+
+    @classmethod
+    def from_toml_text(cls, text: str, name: str, source: str) -> "Machine":
+        """Parse machine TOML text; ``source`` names it in errors."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise MachineError(f"{source}: invalid TOML: {exc}") from None
+        unknown = set(data) - {"machine", "axes", "axis_defaults"}
+        if unknown:
+            raise MachineError(f"{source}: unknown table(s) {sorted(unknown)}; expected [machine], [axis_defaults], [axes.<letter>]")
+        top = data.get("machine", {})
+        defaults = data.get("axis_defaults", {})
+        axes_tables = data.get("axes")
+        if not isinstance(top, dict) or not isinstance(defaults, dict):
+            raise MachineError(f"{source}: [machine] and [axis_defaults] must be tables")
+        if not isinstance(axes_tables, dict) or not axes_tables:
+            raise MachineError(f"{source}: needs at least one [axes.<letter>] table")
+        machine_fields = {f.name: f for f in fields(Machine)} | {}
+        kwargs = {}
+        for key, value in top.items():
+            if key not in machine_fields or key in ("axes",):
+                raise MachineError(f"{source}: [machine] has unknown field {key!r}; fields: {', '.join(sorted(k for k in machine_fields if k != 'axes'))}")
+            kwargs[key] = _coerce(value, machine_fields[key], f"{source}: machine.{key}")
+        kwargs.setdefault("name", name)
+        axis_fields = {f.name: f for f in fields(Axis)}
+        axes = []
+        for letter, table in axes_tables.items():
+            if not isinstance(table, dict):
+                raise MachineError(f"{source}: axes.{letter} must be a table")
+            merged = dict(defaults) | dict(table)
+            akw = {"name": letter}
+            for key, value in merged.items():
+                where = f"{source}: axes.{letter}.{key}" if key in table else f"{source}: axis_defaults.{key}"
+                if key not in axis_fields or key == "name":
+                    raise MachineError(f"{where}: unknown field; fields: {', '.join(sorted(k for k in axis_fields if k != 'name'))}")
+                akw[key] = _coerce(value, axis_fields[key], where)
+            axes.append(akw)
+        try:
+            built = tuple(Axis(**a) for a in axes)
+            return cls(axes=built, **kwargs)
+        except MachineError as exc:
+            raise MachineError(f"{source}: {exc}") from None
+
+
+def _coerce(value, f, where):
+    kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            if isinstance(value, str) and value.strip().lower() in ("inf", "infinity", "none"):
+                return math.inf
+            raise MachineError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise MachineError(f"{where}: expected an integer, got {value!r}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise MachineError(f"{where}: expected a string, got {value!r}")
+        return value
+    raise MachineError(f"{where}: unsupported field")  # pragma: no cover
+
+
+def _validate_machine(m: Machine, where: str) -> None:
+    def bad(field_name, msg):
+        raise MachineError(f"{field_name}: {msg}")
+
+    if not 1 <= len(m.axes) <= _core.MAX_AXES:
+        bad("axes", f"a machine has 1 to {_core.MAX_AXES} axes, got {len(m.axes)}")
+    seen = set()
+    for a in m.axes:
+        if a.name not in AXIS_LETTERS:
+            bad(f"axes.{a.name}", f"axis letter must be one of {AXIS_LETTERS}")
+        if a.name in seen:
+            bad(f"axes.{a.name}", "axis appears twice")
+        seen.add(a.name)
+        pre = f"axes.{a.name}"
+        for name in ("kv", "wn", "zeta", "tau", "design_tau", "design_kv", "max_velocity", "max_acceleration", "max_jerk"):
+            v = getattr(a, name)
+            if not (v > 0) or math.isnan(v):
+                bad(f"{pre}.{name}", f"must be positive, got {v!r}")
+        for name in ("kv", "wn", "zeta", "tau", "design_tau", "design_kv"):
+            if not math.isfinite(getattr(a, name)):
+                bad(f"{pre}.{name}", "must be finite")
+        for name in ("kp", "encoder_resolution", "command_limit", "noise_std", "coulomb", "load_step_time", "load_sine_hz"):
+            v = getattr(a, name)
+            if not (v >= 0) or not math.isfinite(v):
+                bad(f"{pre}.{name}", f"must be a finite number >= 0, got {v!r}")
+        for name in ("viscous", "load_step", "load_sine"):
+            if not math.isfinite(getattr(a, name)):
+                bad(f"{pre}.{name}", "must be finite")
+        if a.plant_order not in (1, 2):
+            bad(f"{pre}.plant_order", f"must be 1 or 2, got {a.plant_order!r}")
+    for name in ("ts", "substep", "rapid_rate", "max_feed", "junction_deviation"):
+        v = getattr(m, name)
+        if not (v > 0) or not math.isfinite(v):
+            bad(f"machine.{name}", f"must be a positive finite number, got {v!r}")
+    if m.substep > m.ts:
+        bad("machine.substep", f"must not exceed ts ({m.ts} s)")
+    if m.profile not in ("trapezoid", "scurve"):
+        bad("machine.profile", f"must be 'trapezoid' or 'scurve', got {m.profile!r}")
+    if m.seed < 0:
+        bad("machine.seed", "must be >= 0")

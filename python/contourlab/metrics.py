@@ -1,0 +1,66 @@
+"""Run metrics (DESIGN.md section 7): contour error, tracking error and command extremes."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass
+class Metrics:
+    """One run's figures, the fields of the metrics JSON.
+
+    All lengths in mm, times in s, commands in V. ``contour_error_max_steady_mm`` is the
+    largest contour error over the feed-move samples (G1-G3) in the second half of the total
+    feed-move time (rapids and dwells excluded): the steady state the paper reports.
+    """
+
+    program: str
+    controller: str
+    estimator: str | None
+    machine: str
+    steps: int
+    ts_s: float
+    sim_time_s: float
+    wall_time_s: float
+    contour_error_max_mm: float
+    contour_error_rms_mm: float
+    contour_error_max_steady_mm: float
+    tracking_error_max_mm: float
+    command_max_v: float
+
+    def to_dict(self) -> dict:
+        """The JSON object of this run."""
+        return asdict(self)
+
+
+def steady_mask(feed_move: np.ndarray) -> np.ndarray:
+    """Samples that count for the steady contour error.
+
+    Parameters
+    ----------
+    feed_move : (n,) bool
+        True where the sample belongs to a feed move (G1, G2, G3).
+
+    Returns
+    -------
+    (n,) bool
+        The feed-move samples from the middle of the total feed-move time on.
+    """
+    feed_move = np.asarray(feed_move, dtype=bool)
+    total = int(feed_move.sum())
+    if total == 0:
+        return feed_move
+    order = np.cumsum(feed_move)  # 1-based index of each feed sample within all feed samples
+    return feed_move & (order > total // 2)
+
+
+def contour_statistics(contour_error: np.ndarray, feed_move: np.ndarray) -> tuple[float, float, float]:
+    """Max, RMS and steady max of the contour error (mm) over a run's samples."""
+    ce = np.asarray(contour_error, dtype=float)
+    if ce.size == 0:
+        return 0.0, 0.0, 0.0
+    steady = steady_mask(feed_move)
+    steady_max = float(ce[steady].max()) if steady.any() else 0.0
+    return float(ce.max()), float(np.sqrt(np.mean(ce * ce))), steady_max

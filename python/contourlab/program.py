@@ -1,0 +1,128 @@
+"""A parsed part program: the blocks that move (or hold) the machine, as columns.
+
+A :class:`Program` is what the G-code front end produces and what the feed
+planner and the C++ path geometry consume. It is a struct of numpy arrays, one
+row per motion block, so that programs of millions of blocks stay compact (no
+per-block Python objects).
+
+All coordinates are machine coordinates in millimetres (G20 input is converted),
+always three columns X, Y, Z.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Block kinds, the values of :attr:`Program.motion`.
+RAPID = 0  #: G0 straight line at the machine's rapid rate
+LINE = 1  #: G1 straight line at the programmed feed
+ARC_CW = 2  #: G2 clockwise (helical) arc about the plane normal
+ARC_CCW = 3  #: G3 counter-clockwise (helical) arc about the plane normal
+DWELL = 4  #: G4 dwell: zero length, holds for ``dwell`` seconds
+STOP = 5  #: M0/M1 program stop: zero length, zero time, speed goes to zero
+
+#: Index of the plane normal in X, Y, Z for G17, G18, G19.
+PLANE_NORMAL = {17: 2, 18: 1, 19: 0}
+
+AXIS_NAMES = "XYZ"
+
+
+@dataclass
+class Program:
+    """A program as columns, one row per block that moves or holds the machine.
+
+    Attributes
+    ----------
+    motion : (n,) int8
+        Block kind: :data:`RAPID`, :data:`LINE`, :data:`ARC_CW`, :data:`ARC_CCW`,
+        :data:`DWELL` or :data:`STOP`.
+    start, end : (n, 3) float64
+        Machine position at the start and the end of the block, mm.
+    center : (n, 3) float64
+        Arc centre, mm; its coordinate along the plane normal equals the
+        start's. Zero for other blocks.
+    normal_axis : (n,) int8
+        Index (0 X, 1 Y, 2 Z) of the arc plane's normal: 2 for G17, 1 for G18,
+        0 for G19.
+    turns : (n,) int32
+        Extra full turns of an arc beyond its basic sweep (G2/G3 P word minus one).
+    feed : (n,) float64
+        Programmed feed rate, mm/s; NaN for rapids, dwells, stops and
+        inverse-time blocks.
+    block_time : (n,) float64
+        G93 inverse-time duration of the block, s; NaN otherwise.
+    dwell : (n,) float64
+        Dwell time, s, for :data:`DWELL` blocks; zero otherwise.
+    line : (n,) int32
+        1-based source line of the block.
+    filename : str or None
+        Where the program came from, for messages.
+    warnings : list of str
+        One message per kind of word that was accepted but does not affect
+        the simulation.
+    axes_used : str
+        The axis letters that some block moves, in X, Y, Z order.
+    """
+
+    motion: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    center: np.ndarray
+    normal_axis: np.ndarray
+    turns: np.ndarray
+    feed: np.ndarray
+    block_time: np.ndarray
+    dwell: np.ndarray
+    line: np.ndarray
+    filename: str | None = None
+    warnings: list[str] = field(default_factory=list)
+    axes_used: str = ""
+
+    def __len__(self) -> int:
+        return int(self.motion.shape[0])
+
+    @classmethod
+    def empty(cls, filename: str | None = None) -> "Program":
+        """A program with no blocks."""
+        return cls.from_columns(filename=filename)
+
+    @classmethod
+    def from_columns(cls, filename: str | None = None, warnings=None, **columns) -> "Program":
+        """Build a program from column-like inputs, with dtypes and shapes checked.
+
+        Missing columns get their neutral value (zero, or NaN for ``feed`` and
+        ``block_time``). ``axes_used`` is derived from start and end.
+        """
+        n = len(columns["motion"]) if "motion" in columns else 0
+        defaults = {
+            "motion": (np.int8, (n,), 0),
+            "start": (np.float64, (n, 3), 0.0),
+            "end": (np.float64, (n, 3), 0.0),
+            "center": (np.float64, (n, 3), 0.0),
+            "normal_axis": (np.int8, (n,), 2),
+            "turns": (np.int32, (n,), 0),
+            "feed": (np.float64, (n,), np.nan),
+            "block_time": (np.float64, (n,), np.nan),
+            "dwell": (np.float64, (n,), 0.0),
+            "line": (np.int32, (n,), 0),
+        }
+        unknown = set(columns) - set(defaults)
+        if unknown:
+            raise TypeError(f"unknown Program columns: {sorted(unknown)}")
+        arrays = {}
+        for name, (dtype, shape, fill) in defaults.items():
+            if name in columns:
+                arr = np.ascontiguousarray(columns[name], dtype=dtype).reshape(shape)
+            else:
+                arr = np.full(shape, fill, dtype=dtype)
+            arrays[name] = arr
+        moved = np.abs(arrays["end"] - arrays["start"]).max(axis=0) if n else np.zeros(3)
+        axes_used = "".join(a for a, m in zip(AXIS_NAMES, moved) if m > 0)
+        return cls(filename=filename, warnings=list(warnings or []), axes_used=axes_used, **arrays)
+
+    @property
+    def end_position(self) -> np.ndarray:
+        """Machine position after the last block, mm (zeros for an empty program)."""
+        return self.end[-1].copy() if len(self) else np.zeros(3)

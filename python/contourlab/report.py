@@ -1,0 +1,46 @@
+"""Plain-text tables of run metrics, as the CLI prints them."""
+
+from __future__ import annotations
+
+from .metrics import Metrics
+
+_COLUMNS = (
+    ("controller", "controller", "{}"),
+    ("contour max", "contour_error_max_mm", "{:.4g}"),
+    ("contour rms", "contour_error_rms_mm", "{:.4g}"),
+    ("contour steady", "contour_error_max_steady_mm", "{:.4g}"),
+    ("tracking max", "tracking_error_max_mm", "{:.4g}"),
+    ("command max", "command_max_v", "{:.4g}"),
+    ("wall", "wall_time_s", "{:.3f}"),
+)
+
+
+def _label(m: Metrics) -> str:
+    return f"{m.controller}-{m.estimator}" if m.estimator else m.controller
+
+
+def metrics_table(rows: list[Metrics], extra: list[tuple[str, list[str]]] | None = None) -> str:
+    """A table, one row per run: contour error max/RMS/steady (mm), tracking max (mm),
+    command max (V), wall time (s); ``extra`` prepends (header, values) columns."""
+    headers = [h for h, _, _ in _COLUMNS]
+    units = ["", "mm", "mm", "mm", "mm", "V", "s"]
+    body = []
+    for m in rows:
+        cells = [_label(m)] + [fmt.format(getattr(m, attr)) for _, attr, fmt in _COLUMNS[1:]]
+        body.append(cells)
+    if extra:
+        for header, values in reversed(extra):
+            headers.insert(0, header)
+            units.insert(0, "")
+            for cells, v in zip(body, values):
+                cells.insert(0, v)
+    widths = [max(len(h), len(u), *(len(r[i]) for r in body)) if body else max(len(h), len(u))
+              for i, (h, u) in enumerate(zip(headers, units))]
+
+    def line(cells):
+        return "  ".join(c.ljust(w) if i < len(headers) - len(_COLUMNS) + 1 else c.rjust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths)))
+
+    out = [line(headers), line(units), line(["-" * w for w in widths])]
+    out += [line(r) for r in body]
+    return "\n".join(out)
