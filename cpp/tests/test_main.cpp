@@ -1,2 +1,4 @@
-#include <cstdio>
-int main() { std::puts("placeholder"); return 0; }
+// Runs every TEST_CASE linked into this executable.
+#include "check.hpp"
+
+int main() { return check::run_all(); }
