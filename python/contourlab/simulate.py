@@ -123,6 +123,7 @@ def simulate(
     *,
     keep: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    on_chunk: Callable[[dict], None] | None = None,
     chunk_steps: int = CHUNK_STEPS,
 ) -> Run:
     """Simulate a planned program under a controller.
@@ -138,6 +139,11 @@ def simulate(
         the contour error and feed-move mask stay in memory.
     progress : callable(done_steps, total_steps), optional
         Called after every chunk.
+    on_chunk : callable(dict), optional
+        Called after every chunk with its arrays: ``step0`` (int), ``t`` (n,), ``reference``,
+        ``position``, ``velocity``, ``command`` (n, q), ``contour_error``, ``feed`` (n,),
+        ``segment`` (n,). Recorders stream from here, so an interrupted run keeps what
+        was simulated.
     chunk_steps : int
         Steps per call into the core.
 
@@ -209,6 +215,9 @@ def simulate(
             kept["command"][sl] = command
             kept["feed"][sl] = rows["feed"]
             kept["segment"][sl] = seg
+        if on_chunk:
+            on_chunk({"step0": done, "t": rows["t"], "reference": ref, "position": position, "velocity": velocity,
+                      "command": command, "contour_error": contour, "feed": rows["feed"], "segment": seg})
         done += n
         if progress:
             progress(done, total)
