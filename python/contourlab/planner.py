@@ -1,21 +1,28 @@
 """Feed planning: from a :class:`~contourlab.program.Program` and a machine to the sampled reference.
 
-The planner turns every block into a speed profile along the exact path (DESIGN.md section 6):
+The planner turns the program into speed profiles along the exact path (DESIGN.md section 6):
 
 * programmed speed: F (mm/s) for G1/G2/G3, ``length / block_time`` for G93 inverse time,
   the machine's rapid rate for G0; F above ``machine.max_feed`` is clamped (one warning);
 * per-axis velocity, acceleration (and, for S-curves, jerk) limits projected onto each move's
   direction; arcs use the worst case over the arc (the plane's axes) and a centripetal limit;
-* corner speeds by junction deviation (as grbl), rest at the program start and end, at dwells
-  and at M0/M1 stops;
+* corner speeds by junction deviation (as grbl), capped for short blocks by the centripetal
+  limit of the curve they approximate (as Marlin); rest at the program start and end, at
+  dwells, at M0/M1 stops and at reversals;
 * look-ahead over the whole program: a backward then a forward pass, so that every block's
   entry and exit speeds are reachable within the block;
 * trapezoidal profiles, or jerk-limited S-curve profiles when ``machine.profile == "scurve"``.
 
-The continuous profile of the whole program is then sampled at ``t_k = k Ts`` in chunks
-(:meth:`PlannedPath.samples`): a sample's block is found by binary search over the block end
-times and its arc length by the block's closed-form profile; the point itself comes from the
-C++ path geometry, so every sample lies exactly on the programmed path.
+Profiles belong to *runs* of consecutive blocks that start and end with zero acceleration.
+With trapezoids every moving block is its own run (acceleration may jump at a junction). With
+S-curves a run spans every junction whose limit the motion never reaches, so acceleration
+carries across straight-on and gentle junctions instead of falling to zero at every short
+block (which would make a program of short moves crawl).
+
+The continuous motion is sampled at ``t_k = k Ts`` in chunks (:meth:`PlannedPath.samples`):
+a sample's run is found by binary search over the run end times, its arc length by the run's
+closed-form profile, and the point itself by the C++ path geometry, so every sample lies
+exactly on the programmed path.
 
 Everything per block is a compact numpy column (no per-block Python objects), so programs of
 millions of blocks plan in seconds and in bounded memory.
@@ -23,9 +30,10 @@ millions of blocks plan in seconds and in bounded memory.
 
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass, field
-from typing import Iterator
+from typing import Iterator, Optional
 
 import numpy as np
 
@@ -42,7 +50,8 @@ from .program import ARC_CCW, ARC_CW, AXIS_NAMES, DWELL, LINE, RAPID, STOP, Prog
 CENTRIPETAL_SHARE = 0.8
 TANGENTIAL_SHARE = 0.6
 
-_BISECTION_STEPS = 60  # halves [max(v0, v1), cap] below 1e-18 of its width: exact in float64
+_BISECTION_STEPS = 60  # halves a bracket below 1e-18 of its width: exact in float64
+_CHUNK_BLOCKS = 1 << 18  # blocks per vectorised batch in planning: bounds temporaries
 
 
 @dataclass
@@ -82,11 +91,48 @@ class Samples:
 
 
 @dataclass
-class PlannedPath:
-    """A program's planned feed: per-block speed profiles and the sampler over them.
+class _Runs:
+    """Profile runs, one column entry per run, and the moving blocks they cover."""
 
-    Per-block arrays have one entry per program block (length ``len(program)``); blocks that
-    do not move (dwells, stops, zero-length moves) have zero speeds and ramp/cruise times.
+    first: np.ndarray  # (r,) int32 index (among moving blocks) of the run's first block
+    count: np.ndarray  # (r,) int32 moving blocks in the run
+    v0: np.ndarray  # (r,) entry speed, mm/s
+    vp: np.ndarray  # (r,) peak speed, mm/s
+    v1: np.ndarray  # (r,) exit speed, mm/s
+    accel: np.ndarray  # (r,) path acceleration limit, mm/s²
+    jerk: np.ndarray  # (r,) path jerk limit, mm/s³ (a broadcast inf for trapezoids)
+    t_up: np.ndarray  # (r,) ramp-up duration, s
+    t_cruise: np.ndarray  # (r,) cruise duration, s
+    t_down: np.ndarray  # (r,) ramp-down duration, s
+    start: np.ndarray  # (r,) start time, s
+    block_index: np.ndarray  # (m,) int32 program block index of each moving block
+    # S-curve plans only (None with trapezoids, whose runs are single blocks):
+    cumulative: Optional[np.ndarray] = None  # (m,) path length before each moving block, mm
+    block_offset: Optional[np.ndarray] = None  # (m,) arc length from its run's start, mm
+    anchor: Optional[np.ndarray] = None  # (m + 1,) bool: junction ends a run
+
+    @property
+    def duration(self) -> np.ndarray:
+        return self.t_up + self.t_cruise + self.t_down
+
+
+@dataclass
+class _Units:
+    """The timeline: runs and dwells in program order."""
+
+    start: np.ndarray  # (u,) start time, s
+    end: np.ndarray  # (u,) end time, s
+    run: np.ndarray  # (u,) int32 run index, or -1 for a dwell
+    block: np.ndarray  # (u,) int32 program block index of a dwell (-1 for runs)
+
+
+@dataclass
+class PlannedPath:
+    """A program's planned feed: speed profiles along the path and the sampler over them.
+
+    Per-block views (``entry_speed`` ... ``block_duration_s``, ``max_speed``, ``accel``,
+    ``jerk``, ``run_block``) have one entry per program block and are computed on first use;
+    blocks that do not move (dwells, stops, zero-length moves) have zero speeds.
 
     Attributes
     ----------
@@ -103,23 +149,12 @@ class PlannedPath:
         the program's final position (zero for an empty program).
     warnings : list of str
         The program's warnings, then the planner's (clamped feeds).
+    duration_s : float
+        End time of the continuous motion, s (``cycle_time_s`` rounds it up to samples).
     length : (n,) float64
         Block length, mm.
-    max_speed : (n,) float64
-        Highest speed the block may run at (programmed feed, rapid rate, axis velocity
-        limits, centripetal limit), mm/s.
-    accel : (n,) float64
-        Path acceleration limit of the block (axis limits projected), mm/s² (inf: none).
-    jerk : (n,) float64
-        Path jerk limit of the block, mm/s³ (inf for trapezoidal profiles).
-    entry_speed, peak_speed, exit_speed : (n,) float64
-        Planned speed at the block's start, its highest, and at its end, mm/s.
-    ramp_up_s, cruise_s, ramp_down_s : (n,) float64
-        Durations of the block's speed-up, constant-speed and slow-down phases, s.
-    block_start_s, block_duration_s : (n,) float64
-        When the block starts and how long it lasts (dwells: the dwell time), s.
-    duration_s : float
-        End time of the continuous profile, s (``cycle_time_s`` rounds it up to samples).
+    n_runs : int
+        Number of profile runs (each starts and ends with zero acceleration).
     """
 
     program: Program
@@ -128,21 +163,67 @@ class PlannedPath:
     cycle_time_s: float
     n_steps: int
     warnings: list[str]
-    length: np.ndarray
-    max_speed: np.ndarray
-    accel: np.ndarray
-    jerk: np.ndarray
-    entry_speed: np.ndarray
-    peak_speed: np.ndarray
-    exit_speed: np.ndarray
-    ramp_up_s: np.ndarray
-    cruise_s: np.ndarray
-    ramp_down_s: np.ndarray
-    block_start_s: np.ndarray
-    block_duration_s: np.ndarray
     duration_s: float
-    _block_end_s: np.ndarray = field(repr=False, default=None)
-    _moving: np.ndarray = field(repr=False, default=None)
+    length: np.ndarray
+    n_runs: int
+    _moving: np.ndarray = field(repr=False)  # (m,) int32 program index of each moving block
+    _cap: np.ndarray = field(repr=False)  # (m,) speed cap of each moving block, mm/s
+    _accel: np.ndarray = field(repr=False)  # (m,) path acceleration limit, mm/s²
+    _jerk: Optional[np.ndarray] = field(repr=False)  # (m,) path jerk limit, mm/s³ (S-curve)
+    _runs: _Runs = field(repr=False)
+    _units: _Units = field(repr=False)
+    _cache: dict = field(repr=False, default_factory=dict)
+
+    # ---------------------------------------------------------------- per-block views
+
+    @property
+    def max_speed(self) -> np.ndarray:
+        """(n,) highest speed each block may run at (feed, rapid rate, axis and centripetal limits), mm/s."""
+        return self._scatter("max_speed", self._cap, 0.0)
+
+    @property
+    def accel(self) -> np.ndarray:
+        """(n,) path acceleration limit of each block, the axes' limits projected, mm/s² (inf: none)."""
+        return self._scatter("accel", self._accel, np.inf)
+
+    @property
+    def jerk(self) -> np.ndarray:
+        """(n,) path jerk limit of each block, mm/s³ (inf with trapezoidal profiles)."""
+        return self._scatter("jerk", self._jerk if self._jerk is not None else np.inf, np.inf)
+
+    @property
+    def run_block(self) -> np.ndarray:
+        """(n,) int64 run each moving block belongs to, -1 for blocks that do not move."""
+        if "run_block" not in self._cache:
+            out = np.full(len(self.program), -1, dtype=np.int64)
+            out[self._moving] = np.repeat(np.arange(self.n_runs), self._runs.count)
+            self._cache["run_block"] = out
+        return self._cache["run_block"]
+
+    @property
+    def entry_speed(self) -> np.ndarray:
+        """(n,) planned speed at each block's start, mm/s."""
+        return self._block_view()["entry_speed"]
+
+    @property
+    def exit_speed(self) -> np.ndarray:
+        """(n,) planned speed at each block's end, mm/s."""
+        return self._block_view()["exit_speed"]
+
+    @property
+    def peak_speed(self) -> np.ndarray:
+        """(n,) highest planned speed within each block, mm/s."""
+        return self._block_view()["peak_speed"]
+
+    @property
+    def block_start_s(self) -> np.ndarray:
+        """(n,) time each block starts, s."""
+        return self._block_view()["block_start_s"]
+
+    @property
+    def block_duration_s(self) -> np.ndarray:
+        """(n,) time each block lasts (dwells: the dwell time; stops: zero), s."""
+        return self._block_view()["block_duration_s"]
 
     @property
     def feed_length_mm(self) -> float:
@@ -154,6 +235,70 @@ class PlannedPath:
     def rapid_length_mm(self) -> float:
         """Total length of the rapid moves (G0), mm."""
         return float(self.length[self.program.motion == RAPID].sum())
+
+    def _scatter(self, name, values, fill):
+        if name not in self._cache:
+            out = np.full(len(self.program), fill, dtype=np.float64)
+            out[self._moving] = values
+            self._cache[name] = out
+        return self._cache[name]
+
+    def _block_view(self) -> dict:
+        """Where and how fast each block starts and ends inside its run (computed once)."""
+        if "entry_speed" in self._cache:
+            return self._cache
+        n = len(self.program)
+        runs, units, idx = self._runs, self._units, self._moving
+        m, nr = idx.shape[0], self.n_runs
+        entry, exit_, peak = np.zeros(n), np.zeros(n), np.zeros(n)
+        block_start, duration = np.zeros(n), np.zeros(n)
+        if m:
+            r = np.repeat(np.arange(nr), runs.count)
+            first = runs.first.astype(np.int64)
+            last = first + runs.count - 1
+            run_duration = runs.duration
+            tau0 = np.zeros(m)
+            tau1 = np.zeros(m)
+            v_in = runs.v0[r]
+            v_out = runs.v1[r]
+            if runs.anchor is not None:
+                interior = np.flatnonzero(~runs.anchor[1:m]) + 1  # junctions inside runs
+                if interior.size:
+                    rj = r[interior]
+                    tj, vj = _time_at_distance(
+                        runs.block_offset[interior], runs.v0[rj], runs.vp[rj], runs.v1[rj],
+                        runs.accel[rj], runs.jerk[rj], runs.t_up[rj], runs.t_cruise[rj], runs.t_down[rj],
+                    )
+                    tau0[interior], v_in[interior] = tj, vj
+                    tau1[interior - 1], v_out[interior - 1] = tj, vj
+            tau1[last] = run_duration
+            # A run's speed rises, holds, then falls: a block spanning the end of the ramp up
+            # or part of the cruise reaches the run's peak, any other peaks at one of its ends.
+            spans_peak = (tau0 <= runs.t_up[r] + runs.t_cruise[r]) & (tau1 >= runs.t_up[r])
+            peak[idx] = np.where(spans_peak, runs.vp[r], np.maximum(v_in, v_out))
+            entry[idx], exit_[idx] = v_in, v_out
+            block_start[idx] = runs.start[r] + tau0
+            duration[idx] = tau1 - tau0
+        motion = self.program.motion
+        du = np.flatnonzero(units.run < 0)
+        block_start[units.block[du]] = units.start[du]
+        duration[units.block[du]] = units.end[du] - units.start[du]
+        # Stops and zero-length moves take no time, at the end of the timed block before them.
+        timed = np.zeros(n, dtype=bool)
+        timed[idx] = True
+        timed |= motion == DWELL
+        others = np.flatnonzero(~timed)
+        if others.size:
+            ends = block_start + duration
+            prev = np.maximum.accumulate(np.where(timed, np.arange(n), -1))[others]
+            block_start[others] = np.where(prev >= 0, ends[np.maximum(prev, 0)], 0.0)
+        self._cache.update(
+            entry_speed=entry, exit_speed=exit_, peak_speed=peak,
+            block_start_s=block_start, block_duration_s=duration,
+        )
+        return self._cache
+
+    # ---------------------------------------------------------------- sampling
 
     def samples(self, chunk_steps: int = 65536) -> Iterator[Samples]:
         """The sampled reference, in consecutive chunks covering ``k = 0 .. n_steps - 1``.
@@ -200,34 +345,49 @@ class PlannedPath:
             z = np.zeros(n)
             return Samples(start, t, np.zeros((n, q)), np.zeros((n, q)), np.zeros(n, np.int32), z, z.copy())
 
-        block = np.searchsorted(self._block_end_s, t, side="right")
+        units, runs = self._units, self._runs
+        n_units = units.end.shape[0]
+        unit = np.searchsorted(units.end, t, side="right")
         # The last sample is the final position by definition, whatever rounding put t there.
-        block[k >= self.n_steps - 1] = nblocks
-        segment = np.minimum(block, nblocks - 1).astype(np.int32)
+        unit[k >= self.n_steps - 1] = n_units
+        segment = np.full(n, nblocks - 1, dtype=np.int32)
         arc = np.zeros(n)
         feed = np.zeros(n)
-        done = block >= nblocks
-        arc[done] = self.length[nblocks - 1]
-
-        inside = ~done
-        moving = np.zeros(n, dtype=bool)
-        moving[inside] = self._moving[block[inside]]
-        if moving.any():
-            i = block[moving]
-            tau = t[moving] - self.block_start_s[i]
+        arc[unit >= n_units] = self.length[nblocks - 1]
+        inside = np.flatnonzero(unit < n_units)
+        u = unit[inside]
+        run = units.run[u]
+        dwelling = run < 0
+        segment[inside[dwelling]] = units.block[u[dwelling]]
+        moving = inside[~dwelling]
+        if moving.size:
+            r = run[~dwelling]
+            tau = t[moving] - units.start[u[~dwelling]]
             s, v = _evaluate_profiles(
-                tau,
-                self.entry_speed[i], self.peak_speed[i], self.exit_speed[i],
-                self.accel[i], self.jerk[i],
-                self.ramp_up_s[i], self.cruise_s[i], self.ramp_down_s[i],
+                tau, runs.v0[r], runs.vp[r], runs.v1[r], runs.accel[r], runs.jerk[r],
+                runs.t_up[r], runs.t_cruise[r], runs.t_down[r],
             )
+            j = runs.first[r].astype(np.int64)  # moving-block index of each sample
+            if runs.anchor is not None:
+                multi = runs.count[r] > 1
+                if multi.any():
+                    # Which block of a multi-block run: search the cumulative block lengths.
+                    jm = j[multi]
+                    key = runs.cumulative[jm] + s[multi]
+                    found = np.searchsorted(runs.cumulative, key, side="right") - 1
+                    j[multi] = np.clip(found, jm, jm + runs.count[r[multi]] - 1)
+                s = s - runs.block_offset[j]
+            block = runs.block_index[j]
             # Rounding can push s a hair past either end; the path parameter stays in the block.
-            arc[moving] = np.clip(s, 0.0, self.length[i])
+            arc[moving] = np.clip(s, 0.0, self.length[block])
             feed[moving] = v
+            segment[moving] = block
 
         points = self.path.points(segment, arc)
         tangents = self.path.tangents(segment, arc)
-        tangents[~moving] = 0.0
+        standing = np.ones(n, dtype=bool)
+        standing[moving] = False
+        tangents[standing] = 0.0
         reference = np.zeros((n, q))
         tangent = np.zeros((n, q))
         for col, pc in enumerate(self.machine.path_coordinates):
@@ -251,7 +411,7 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     Returns
     -------
     PlannedPath
-        Per-block profiles and the sampler.
+        Speed profiles and the sampler.
 
     Raises
     ------
@@ -262,83 +422,123 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     n = len(program)
     path = build_path(program)
     warnings = list(program.warnings)
-    ts = machine.ts
-    if n == 0:
-        z = np.zeros(0)
-        return PlannedPath(
-            program, machine, path, 0.0, 0, warnings, z, z, z, z, z, z, z, z, z, z, z, z, 0.0,
-            _block_end_s=z, _moving=np.zeros(0, dtype=bool),
-        )
-
     _check_axes(program, machine)
     motion = program.motion
     length = np.asarray(path.lengths, dtype=np.float64)
     is_arc = (motion == ARC_CW) | (motion == ARC_CCW)
     is_feed = (motion == LINE) | is_arc
-    moving = (motion <= ARC_CCW) & (length > 0)
+    is_moving = (motion <= ARC_CCW) & (length > 0)
+    programmed = _programmed_speed(program, machine, length, is_feed, is_moving, warnings)
 
-    programmed = _programmed_speed(program, machine, length, is_feed, moving, warnings)
-
-    idx = np.flatnonzero(moving)
+    idx = np.flatnonzero(is_moving).astype(np.int32)
     m = idx.shape[0]
-    cap_m, accel_m, jerk_m = _block_limits(program, machine, path, idx, length, is_arc, programmed)
+    L = length[idx]
+    scurve = machine.profile == "scurve"
+    cap, accel, jerk = _block_limits(program, machine, path, idx, length, is_arc, programmed[idx], scurve)
+    del programmed
+    limit = _junction_limits(program, machine, path, idx, length, cap)
+    # The exact look-ahead of constant-acceleration profiles: with trapezoids it is the plan,
+    # with S-curves it tells which junction limits the motion actually reaches.
+    v_trap = _look_ahead_trapezoid(limit, L, accel)
+    scurve = scurve and m > 0 and bool(np.isfinite(jerk).any())
 
-    max_speed = np.zeros(n)
-    accel = np.full(n, np.inf)
-    jerk = np.full(n, np.inf)
-    entry = np.zeros(n)
-    peak = np.zeros(n)
-    exit_ = np.zeros(n)
-    ramp_up = np.zeros(n)
-    cruise = np.zeros(n)
-    ramp_down = np.zeros(n)
-    if m:
-        junction = _junction_limits(program, machine, path, idx, length, cap_m)
-        if np.isinf(jerk_m).all():
-            junction = _look_ahead_trapezoid(junction, length[idx], accel_m)
-        else:
-            junction = _look_ahead_scurve(junction, length[idx], accel_m, jerk_m)
-        v0, v1 = junction[:-1], junction[1:]
-        vp, t1, tc, t2 = _block_profiles(length[idx], v0, v1, cap_m, accel_m, jerk_m)
-        max_speed[idx], accel[idx], jerk[idx] = cap_m, accel_m, jerk_m
-        entry[idx], peak[idx], exit_[idx] = v0, vp, v1
-        ramp_up[idx], cruise[idx], ramp_down[idx] = t1, tc, t2
+    if scurve:
+        anchor = _run_boundaries(limit, v_trap, cap)
+        del v_trap
+        bounds = np.flatnonzero(anchor)
+        first = bounds[:-1]
+        count = np.diff(bounds)
+        run_len = np.add.reduceat(L, first)
+        # Inside a run the profile must respect every block's limits: take the tightest.
+        run_cap = np.minimum.reduceat(cap, first)
+        run_acc = np.minimum.reduceat(accel, first)
+        run_jerk = np.minimum.reduceat(jerk, first)
+        v_bound = limit[bounds]
+        v_bound[:-1] = np.minimum(v_bound[:-1], run_cap)
+        v_bound[1:] = np.minimum(v_bound[1:], run_cap)
+        v_bound = _look_ahead_scurve(v_bound, run_len, run_acc, run_jerk)
+        cumulative = np.zeros(m)
+        np.cumsum(L[:-1], out=cumulative[1:])
+        block_offset = cumulative - np.repeat(cumulative[first], count)
+        block_offset[first] = 0.0  # exact zero at run starts, whatever the cumulative rounding
+    else:
+        anchor = cumulative = block_offset = None
+        first = np.arange(m)
+        count = np.ones(m, dtype=np.int64)
+        run_len, run_cap, run_acc, jerk = L, cap, accel, None
+        run_jerk = np.broadcast_to(np.inf, (m,))
+        v_bound = v_trap
+    del limit
+    nr = first.shape[0]
+    v0, v1 = v_bound[:-1].copy(), v_bound[1:].copy()
+    del v_bound
+    vp, t_up, t_cruise, t_down = _profiles(run_len, v0, v1, run_cap, run_acc, run_jerk)
+    run_duration = t_up + t_cruise + t_down
 
-    duration = ramp_up + cruise + ramp_down
-    is_dwell = motion == DWELL
-    duration[is_dwell] = np.maximum(program.dwell[is_dwell], 0.0)
-    block_end = np.cumsum(duration)
-    block_start = np.empty(n)
-    block_start[0] = 0.0
-    block_start[1:] = block_end[:-1]
-    total = float(block_end[-1])
+    # Timeline: runs and dwells in program order (a dwell always separates runs).
+    dwell_idx = np.flatnonzero(motion == DWELL).astype(np.int32)
+    if dwell_idx.size:
+        unit_key = np.concatenate([idx[first], dwell_idx])
+        order = np.argsort(unit_key, kind="stable")
+        del unit_key
+        unit_run = np.concatenate([np.arange(nr, dtype=np.int32), np.full(dwell_idx.size, -1, np.int32)])[order]
+        unit_block = np.concatenate([np.full(nr, -1, np.int32), dwell_idx])[order]
+        unit_duration = np.concatenate([run_duration, np.maximum(program.dwell[dwell_idx], 0.0)])[order]
+    else:
+        unit_run = np.arange(nr, dtype=np.int32)
+        unit_block = np.full(nr, -1, dtype=np.int32)
+        unit_duration = run_duration
+    unit_end = np.cumsum(unit_duration)
+    del unit_duration, run_duration
+    unit_start = np.zeros_like(unit_end)
+    unit_start[1:] = unit_end[:-1]
+    run_start = np.empty(nr)
+    is_run = unit_run >= 0
+    run_start[unit_run[is_run]] = unit_start[is_run]
+    total = float(unit_end[-1]) if unit_end.size else 0.0
+
+    runs = _Runs(
+        first=first.astype(np.int32), count=count.astype(np.int32), v0=v0, vp=vp, v1=v1,
+        accel=run_acc, jerk=run_jerk, t_up=t_up, t_cruise=t_cruise, t_down=t_down, start=run_start,
+        block_index=idx, cumulative=cumulative, block_offset=block_offset, anchor=anchor,
+    )
+    units = _Units(start=unit_start, end=unit_end, run=unit_run, block=unit_block)
     # Samples k = 0..K with K Ts >= total: the last sample is at (or just past) the final
     # position; the 1e-9 keeps a total that is a whole number of periods from gaining a sample.
-    n_steps = int(math.ceil(total / ts - 1e-9)) + 1 if total > 0 else 1
-
+    if n == 0:
+        n_steps = 0
+    elif total > 0:
+        n_steps = int(math.ceil(total / machine.ts - 1e-9)) + 1
+    else:
+        n_steps = 1
     return PlannedPath(
-        program=program,
-        machine=machine,
-        path=path,
-        cycle_time_s=n_steps * ts,
-        n_steps=n_steps,
-        warnings=warnings,
-        length=length,
-        max_speed=max_speed,
-        accel=accel,
-        jerk=jerk,
-        entry_speed=entry,
-        peak_speed=peak,
-        exit_speed=exit_,
-        ramp_up_s=ramp_up,
-        cruise_s=cruise,
-        ramp_down_s=ramp_down,
-        block_start_s=block_start,
-        block_duration_s=duration,
-        duration_s=total,
-        _block_end_s=block_end,
-        _moving=moving,
+        program=program, machine=machine, path=path, cycle_time_s=n_steps * machine.ts,
+        n_steps=n_steps, warnings=warnings, duration_s=total, length=length, n_runs=nr,
+        _moving=idx, _cap=cap, _accel=accel, _jerk=jerk, _runs=runs, _units=units,
     )
+
+
+def _run_boundaries(limit: np.ndarray, v_trap: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """Junctions where an S-curve run must end (zero acceleration there), as a mask (m + 1,).
+
+    A run ends at the program's ends, where the machine must stop, and where the exact
+    trapezoidal look-ahead reaches a junction's own limit (a corner, or a drop of the block
+    speed cap). At every other junction the trapezoidal speed stays below the junction's limit;
+    a profile inside a run is accelerated no harder than the run's tightest block allows and
+    starts and ends no faster than the trapezoid, so it is pointwise no faster than the
+    trapezoid (whose speed at a junction is the envelope of every reachable constraint):
+    those junctions can be crossed at any acceleration without ever exceeding their limit.
+    """
+    m = cap.shape[0]
+    anchor = np.zeros(m + 1, dtype=bool)
+    anchor[0] = anchor[m] = True
+    if m > 1:
+        lim = limit[1:m]
+        # A limit equal to the larger neighbouring cap constrains nothing the caps don't.
+        binding = lim < np.maximum(cap[:-1], cap[1:])
+        reached = v_trap[1:m] >= lim * (1.0 - 1e-12)
+        anchor[1:m] = (lim == 0) | (binding & reached)
+    return anchor
 
 
 # --------------------------------------------------------------------------------------------
@@ -399,6 +599,15 @@ def _programmed_speed(program, machine, length, is_feed, moving, warnings) -> np
     return speed
 
 
+def _axis_limits(machine: Machine, name: str) -> np.ndarray:
+    """(3,) limit of the axis driving X, Y, Z (inf for no limit or no such axis)."""
+    out = np.full(3, np.inf)
+    for a in machine.axes:
+        if a.path_coordinate >= 0:
+            out[a.path_coordinate] = getattr(a, name)
+    return out
+
+
 def _axis_limit(weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
     """Path limit ``min_i limit_i / w_i`` over axes, inf where no weighted axis is limited.
 
@@ -410,26 +619,32 @@ def _axis_limit(weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
         return 1.0 / load
 
 
-def _block_limits(program, machine, path, idx, length, is_arc, programmed):
-    """Speed cap (mm/s), path acceleration (mm/s²) and jerk (mm/s³) limits of moving blocks."""
-    vmax = np.full(3, np.inf)
-    amax = np.full(3, np.inf)
-    jmax = np.full(3, np.inf)
-    for a in machine.axes:
-        if a.path_coordinate >= 0:
-            vmax[a.path_coordinate] = a.max_velocity
-            amax[a.path_coordinate] = a.max_acceleration
-            jmax[a.path_coordinate] = a.max_jerk
-    scurve = machine.profile == "scurve"
-
+def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurve):
+    """Speed cap (mm/s), path acceleration (mm/s²) and jerk (mm/s³, None unless S-curve) of moving blocks."""
     m = idx.shape[0]
-    seg = idx.astype(np.int32)
+    cap = np.empty(m)
+    accel = np.empty(m)
+    jerk = np.empty(m) if scurve else None
+    for c0 in range(0, m, _CHUNK_BLOCKS):
+        sl = slice(c0, min(c0 + _CHUNK_BLOCKS, m))
+        cap[sl], accel[sl], j = _block_limits_chunk(
+            program, machine, path, idx[sl], length, is_arc, programmed[sl], scurve
+        )
+        if scurve:
+            jerk[sl] = j
+    return cap, accel, jerk
+
+
+def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed, scurve):
+    vmax = _axis_limits(machine, "max_velocity")
+    amax = _axis_limits(machine, "max_acceleration")
+    jmax = _axis_limits(machine, "max_jerk")
+    m = idx.shape[0]
     L = length[idx]
     arc = is_arc[idx]
     # Lines: the tangent is constant, each axis carries |t_i| of the path speed/accel/jerk.
-    weights = np.abs(path.tangents(seg, np.zeros(m)))
+    weights = np.abs(path.tangents(idx, np.zeros(m)))
     accel_weights = weights.copy()
-    cap = np.minimum(programmed[idx], _axis_limit(weights, vmax))
     centripetal = np.full(m, np.inf)
     if arc.any():
         a_idx = idx[arc]
@@ -448,7 +663,6 @@ def _block_limits(program, machine, path, idx, length, is_arc, programmed):
         wa = np.where(in_plane, cos_pitch[:, None] / TANGENTIAL_SHARE, 0.0)
         wa[rows, normal] = sin_pitch
         accel_weights[arc] = wa
-        cap[arc] = np.minimum(programmed[a_idx], _axis_limit(w, vmax))
         # Smallest radius of the arc (a spiral's start and end radii differ a little).
         rel_s = program.start[a_idx] - program.center[a_idx]
         rel_e = program.end[a_idx] - program.center[a_idx]
@@ -456,16 +670,16 @@ def _block_limits(program, machine, path, idx, length, is_arc, programmed):
         rel_e[rows, normal] = 0.0
         radius = np.minimum(np.linalg.norm(rel_s, axis=1), np.linalg.norm(rel_e, axis=1))
         plane_accel = np.where(in_plane, amax[None, :], np.inf).min(axis=1)
-        plane_jerk = np.where(in_plane, jmax[None, :], np.inf).min(axis=1)
         # v² / r <= share * a: the centripetal acceleration stays in its budget.
         limit = np.sqrt(CENTRIPETAL_SHARE * plane_accel * radius)
         if scurve:
             # Uniform circular motion has jerk v³ / r²: keep it within the same share.
+            plane_jerk = np.where(in_plane, jmax[None, :], np.inf).min(axis=1)
             limit = np.minimum(limit, np.cbrt(CENTRIPETAL_SHARE * plane_jerk * radius * radius))
         centripetal[arc] = limit
-    cap = np.minimum(cap, centripetal)
+    cap = np.minimum(np.minimum(programmed, _axis_limit(weights, vmax)), centripetal)
     accel = _axis_limit(accel_weights, amax)
-    jerk = _axis_limit(accel_weights, jmax) if scurve else np.full(m, np.inf)
+    jerk = _axis_limit(accel_weights, jmax) if scurve else None
     return cap, accel, jerk
 
 
@@ -480,17 +694,26 @@ def _junction_limits(program, machine, path, idx, length, cap):
     out = np.zeros(m + 1)
     if m < 2:
         return out
-    seg = idx.astype(np.int32)
-    t_out = path.tangents(seg[:-1], length[idx[:-1]])
-    t_in = path.tangents(seg[1:], np.zeros(m - 1))
-    d = t_in - t_out
-    dn = np.linalg.norm(d, axis=1)
+    amax = _axis_limits(machine, "max_acceleration")
+    for c0 in range(0, m - 1, _CHUNK_BLOCKS):
+        c1 = min(c0 + _CHUNK_BLOCKS, m - 1)
+        a, b = idx[c0:c1], idx[c0 + 1 : c1 + 1]  # the blocks before and after each junction
+        out[c0 + 1 : c1 + 1] = _junction_limits_chunk(machine, path, a, b, length, amax)
+    out[1:m] = np.minimum(out[1:m], np.minimum(cap[:-1], cap[1:]))
+    halts = np.cumsum((program.motion == DWELL) | (program.motion == STOP))
+    stop = np.flatnonzero(halts[idx[1:]] != halts[idx[:-1]])
+    out[stop + 1] = 0.0
+    return out
+
+
+def _junction_limits_chunk(machine, path, a, b, length, amax):
+    t_out = path.tangents(a, length[a])
+    t_in = path.tangents(b, np.zeros(b.shape[0]))
     cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
+    d = t_in - t_out
+    del t_in, t_out
+    dn = np.linalg.norm(d, axis=1)
     s = np.sqrt(0.5 * (1.0 + cos_turn))  # cos(alpha / 2)
-    amax = np.full(3, np.inf)
-    for a in machine.axes:
-        if a.path_coordinate >= 0:
-            amax[a.path_coordinate] = a.max_acceleration
     with np.errstate(divide="ignore", invalid="ignore"):
         # Acceleration along the velocity change t_in - t_out, the axes' limits projected (grbl).
         a_junction = _axis_limit(np.abs(d) / dn[:, None], amax)
@@ -498,13 +721,15 @@ def _junction_limits(program, machine, path, idx, length, cap):
         # cancellation for nearly straight junctions.
         one_minus_s = dn * dn / (4.0 * (1.0 + s))
         v2 = a_junction * machine.junction_deviation * s / one_minus_s
+        # Short blocks turning by small angles approximate a curve of radius about
+        # L / alpha; junction deviation alone would let such a polyline run far above that
+        # curve's centripetal limit, so cap it as an arc of that radius is (as Marlin does).
+        alpha = 2.0 * np.arcsin(np.minimum(0.5 * dn, 1.0))
+        shorter = np.minimum(length[a], length[b])
+        v2 = np.minimum(v2, CENTRIPETAL_SHARE * a_junction * shorter / alpha)
     # Straight on (d = 0) or no acceleration limit (velocity steps allowed): not limited.
     v2 = np.where((dn == 0) | np.isinf(a_junction), np.inf, v2)
-    v = np.minimum(np.sqrt(v2), np.minimum(cap[:-1], cap[1:]))
-    halts = np.cumsum((program.motion == DWELL) | (program.motion == STOP))
-    v[halts[idx[1:]] != halts[idx[:-1]]] = 0.0
-    out[1:m] = v
-    return out
+    return np.sqrt(v2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -512,12 +737,13 @@ def _junction_limits(program, machine, path, idx, length, cap):
 
 
 def _look_ahead_trapezoid(junction: np.ndarray, L: np.ndarray, accel: np.ndarray) -> np.ndarray:
-    """Backward then forward pass over constant-acceleration blocks (v_out² <= v_in² + 2 a L).
+    """Backward then forward pass over constant-acceleration blocks (v_out² <= v_in² + 2 a L), mm/s.
 
-    Works on squared speeds so the loops need no square roots.
+    Works on squared speeds so the loops need no square roots, in flat ``array`` buffers
+    (8 bytes a block, not a Python float object each).
     """
-    v2 = (junction * junction).tolist()
-    gain = (2.0 * accel * L).tolist()  # inf when the block has no acceleration limit
+    v2 = array.array("d", (junction * junction).tobytes())
+    gain = array.array("d", (2.0 * accel * L).tobytes())  # inf when a block has no accel limit
     m = len(gain)
     w = v2[m]
     for j in range(m - 1, -1, -1):
@@ -533,11 +759,12 @@ def _look_ahead_trapezoid(junction: np.ndarray, L: np.ndarray, accel: np.ndarray
             v2[j + 1] = w
         else:
             w = v2[j + 1]
-    return np.sqrt(np.array(v2))
+    del gain
+    return np.sqrt(np.frombuffer(v2, dtype=np.float64))
 
 
 def _look_ahead_scurve(junction, L, accel, jerk) -> np.ndarray:
-    """Backward then forward pass with jerk-limited ramps (zero acceleration at block ends)."""
+    """Backward then forward pass over runs with jerk-limited ramps (zero acceleration at run ends)."""
     v = junction.tolist()
     Ls, As, Js = L.tolist(), accel.tolist(), jerk.tolist()
     m = len(Ls)
@@ -597,12 +824,12 @@ def _ramp_time(dv, A, J):
     Peak acceleration ``a = min(A, sqrt(dv J))``; duration ``dv / a + a / J`` (the trapezoid's
     ``dv / A`` when J is inf, zero when A is inf as well: a velocity step).
     """
-    dv, A, J = np.broadcast_arrays(np.asarray(dv, float), np.asarray(A, float), np.asarray(J, float))
     with np.errstate(divide="ignore", invalid="ignore"):
         a_pk = np.minimum(A, np.sqrt(dv * J))
-        tj = np.divide(a_pk, J, out=np.zeros(dv.shape), where=np.isfinite(J))
-        t = dv / a_pk + tj
-    return np.where(dv > 0, t, 0.0)
+        t = dv / a_pk
+        t += a_pk / J  # nan only for inf / inf: a velocity step, no time
+    t[~(dv > 0) | np.isnan(t)] = 0.0
+    return t
 
 
 def _ramp_distance(v, w, A, J):
@@ -610,8 +837,12 @@ def _ramp_distance(v, w, A, J):
     return 0.5 * (v + w) * _ramp_time(np.abs(w - v), A, J)
 
 
-def _block_profiles(L, v0, v1, cap, A, J):
-    """Peak speed and the ramp-up, cruise and ramp-down durations of every moving block."""
+def _profiles(L, v0, v1, cap, A, J):
+    """Peak speed (mm/s) and ramp-up, cruise and ramp-down durations (s) of every run.
+
+    Each run goes from v0 to its peak and down to v1 over its length L (mm), no faster than
+    cap, with zero acceleration at both ends; v0 and v1 must be reachable from each other.
+    """
     if np.isinf(J).all():
         with np.errstate(invalid="ignore"):
             vp = np.minimum(cap, np.sqrt(A * L + 0.5 * (v0 * v0 + v1 * v1)))
@@ -619,11 +850,15 @@ def _block_profiles(L, v0, v1, cap, A, J):
         vp = cap.copy()
         short = _ramp_distance(v0, cap, A, J) + _ramp_distance(v1, cap, A, J) > L
         if short.any():
-            # Distance grows with the peak speed: bisect for the peak that just fits.
-            lo = np.maximum(v0[short], v1[short])
-            hi = cap[short].copy()
+            # Distance grows with the peak speed: bisect for the peak that just fits, keeping
+            # the lower end feasible. The trapezoid's peak bounds it from above (jerk limits
+            # only lengthen the ramps); 2^-44 of that bracket is below 1e-13 relative.
             a0, a1, As, Js, Ls = v0[short], v1[short], A[short], J[short], L[short]
-            for _ in range(_BISECTION_STEPS):
+            lo = np.maximum(a0, a1)
+            with np.errstate(invalid="ignore"):
+                hi = np.minimum(cap[short], np.sqrt(As * Ls + 0.5 * (a0 * a0 + a1 * a1)))
+            hi = np.maximum(hi, lo)
+            for _ in range(44):
                 mid = 0.5 * (lo + hi)
                 fits = _ramp_distance(a0, mid, As, Js) + _ramp_distance(a1, mid, As, Js) <= Ls
                 lo = np.where(fits, mid, lo)
@@ -701,3 +936,31 @@ def _evaluate_profiles(tau, v0, vp, v1, A, J, t1, tc, t2):
         s[down] = sd
         v[down] = vd
     return s, v
+
+
+def _time_at_distance(s, v0, vp, v1, A, J, t1, tc, t2):
+    """Time (s) at which each run profile has covered s mm, and the speed (mm/s) there.
+
+    Closed form in the cruise; bisection on the (monotonic) distance inside the ramps.
+    """
+    s_up = 0.5 * (v0 + vp) * t1
+    s_flat_end = s_up + vp * tc
+    tau = np.empty(s.shape)
+    up = s < s_up
+    down = ~up & (s > s_flat_end)
+    flat = ~(up | down)
+    tau[flat] = t1[flat] + (s[flat] - s_up[flat]) / vp[flat]
+    for sel, lo0, hi0 in ((up, 0.0 * t1, t1), (down, t1 + tc, t1 + tc + t2)):
+        if not sel.any():
+            continue
+        lo, hi = lo0[sel], hi0[sel]
+        target = s[sel]
+        args = [x[sel] for x in (v0, vp, v1, A, J, t1, tc, t2)]
+        for _ in range(_BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            reached = _evaluate_profiles(mid, *args)[0] >= target
+            hi = np.where(reached, mid, hi)
+            lo = np.where(reached, lo, mid)
+        tau[sel] = 0.5 * (lo + hi)
+    v = _evaluate_profiles(tau, v0, vp, v1, A, J, t1, tc, t2)[1]
+    return tau, v
