@@ -45,6 +45,10 @@ add_library(contourlab_core
   cpp/src/machine.cpp
   cpp/src/path.cpp
   cpp/src/simulation.cpp
+  cpp/src/contour_estimator.cpp
+  cpp/src/rhc_controller.cpp
+  cpp/src/feedforward_controller.cpp
+  cpp/src/cross_coupled_controller.cpp
 )
 add_library(contourlab::core ALIAS contourlab_core)
 set_target_properties(contourlab_core PROPERTIES

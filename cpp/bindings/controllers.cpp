@@ -1,17 +1,214 @@
 // Bindings of the concrete contouring controllers (the base class is bound in module.cpp).
 #include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <memory>
+#include <optional>
+#include <string>
 
 #include "contourlab/contourlab.hpp"
 
 namespace py = pybind11;
 using namespace contourlab;
 
+namespace {
+
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+
+const char* kControlDoc = R"doc(One control step outside a simulation: the correction u(k).
+
+The controller must have been reset() for a machine with q axes. Stateful controllers (the
+integrators of ``ccc`` and of ``rhc`` with integral action) advance by one step.
+
+Parameters
+----------
+position, velocity : (q,) float
+    Measured axis positions (mm) and velocities (mm/s) at step k.
+reference, tangent : (rows, q) float
+    Axis commands R(k), R(k+1), ... (mm) and unit path tangents there (zero where the
+    machine stands); rows >= horizon + 1.
+segment, arc : (rows,) int and float, optional
+    Path segment of each reference row and its arc length within the segment (mm); needed
+    with ``path`` by the ``foot`` estimator.
+path : Path, optional
+    The exact path.
+foot : FootPoint, optional
+    Nearest path point of the measured position (``Path.nearest``), for the ``foot``
+    estimator. Without ``path`` and ``foot`` the ``foot`` estimator falls back to
+    ``reference``.
+
+Returns
+-------
+(q,) float
+    u(k), V, added to the P loops' commands Vc = Kp (R - p) + u.)doc";
+
+AxisVector axis_vector(const DoubleArray& a, const char* what) {
+    if (a.ndim() != 1 || a.shape(0) < 1 || a.shape(0) > kMaxAxes)
+        throw Error(std::string("control: ") + what + " must be a vector of 1 to 6 axis values");
+    AxisVector v(static_cast<int>(a.shape(0)));
+    for (py::ssize_t i = 0; i < a.shape(0); ++i) v[i] = a.data()[i];
+    return v;
+}
+
+py::array_t<double> control_step(Controller& controller, const DoubleArray& position, const DoubleArray& velocity,
+                                  const DoubleArray& reference, const DoubleArray& tangent,
+                                  std::optional<IntArray> segment, std::optional<DoubleArray> arc,
+                                  std::shared_ptr<const Path> path, std::optional<FootPoint> foot) {
+    const AxisVector p = axis_vector(position, "position");
+    const AxisVector v = axis_vector(velocity, "velocity");
+    const int q = static_cast<int>(p.size());
+    if (v.size() != q) throw Error("control: position and velocity need the same number of axes");
+    if (reference.ndim() != 2 || tangent.ndim() != 2 || reference.shape(1) != q || tangent.shape(1) != q ||
+        reference.shape(0) != tangent.shape(0))
+        throw Error("control: reference and tangent must both have shape (rows, q)");
+    const long rows = static_cast<long>(reference.shape(0));
+    if (rows < controller.horizon() + 1)
+        throw Error("control: the window needs horizon + 1 = " + std::to_string(controller.horizon() + 1) + " rows");
+    if (segment && segment->size() != rows) throw Error("control: segment needs one entry per reference row");
+    if (arc && arc->size() != rows) throw Error("control: arc needs one entry per reference row");
+    if (segment && path)
+        for (long i = 0; i < rows; ++i)
+            if (segment->data()[i] < 0 || segment->data()[i] >= path->size())
+                throw Error("control: segment index out of range");
+    if (foot && path && (foot->segment < 0 || foot->segment >= path->size()))
+        throw Error("control: foot segment out of range");
+    ControlContext ctx;
+    ctx.position = &p;
+    ctx.velocity = &v;
+    ctx.reference = reference.data();
+    ctx.tangent = tangent.data();
+    ctx.segment = segment ? segment->data() : nullptr;
+    ctx.arc = arc ? arc->data() : nullptr;
+    ctx.rows = rows;
+    ctx.path = path.get();
+    ctx.foot = foot ? &*foot : nullptr;
+    AxisVector u = AxisVector::Zero(q);
+    controller.compute(ctx, u);
+    py::array_t<double> out(q);
+    for (int i = 0; i < q; ++i) out.mutable_data()[i] = u[i];
+    return out;
+}
+
+template <class Class>
+void add_step_methods(Class& cls) {
+    cls.def("reset", [](Controller& c, const MachineModel& m) { c.reset(m); }, py::arg("machine"),
+            "Prepare for a run on this machine (sizes, discretised design models, cleared integrators).")
+        .def("control", &control_step, py::arg("position"), py::arg("velocity"), py::arg("reference"),
+             py::arg("tangent"), py::arg("segment") = py::none(), py::arg("arc") = py::none(),
+             py::arg("path") = py::none(), py::arg("foot") = py::none(), kControlDoc);
+}
+
+py::array_t<double> matrix_to_numpy(const Eigen::Ref<const Eigen::MatrixXd>& m) {
+    py::array_t<double> out({m.rows(), m.cols()});
+    auto o = out.mutable_unchecked<2>();
+    for (Eigen::Index i = 0; i < m.rows(); ++i)
+        for (Eigen::Index j = 0; j < m.cols(); ++j) o(i, j) = m(i, j);
+    return out;
+}
+
+py::array_t<double> to_numpy(const AxisVector& v) {
+    py::array_t<double> out(v.size());
+    for (Eigen::Index i = 0; i < v.size(); ++i) out.mutable_data()[i] = v[i];
+    return out;
+}
+
+}  // namespace
+
 void bind_controllers(py::module_& m) {
-    py::class_<PController, Controller, std::shared_ptr<PController>>(m, "PController",
-                                                                       "Independent-axis P control (no correction).")
-        .def(py::init<>());
+    auto p = py::class_<PController, Controller, std::shared_ptr<PController>>(
+        m, "PController", "Independent-axis P control (no correction).");
+    p.def(py::init<>());
+    add_step_methods(p);
+
+    auto pff = py::class_<FeedforwardController, Controller, std::shared_ptr<FeedforwardController>>(
+        m, "FeedforwardController",
+        "P plus velocity feedforward (``pff``): u = v_ref / kv (V), v_ref = (R(k+1) - R(k)) / Ts (mm/s),\n"
+        "kv the design model's gain ((mm/s)/V).");
+    pff.def(py::init<>());
+    add_step_methods(pff);
+
+    auto ccc = py::class_<CrossCoupledController, Controller, std::shared_ptr<CrossCoupledController>>(
+        m, "CrossCoupledController",
+        R"doc(Koren's cross-coupled controller (``ccc``): u = Kc eps + Ki sum(eps Ts), V.
+
+eps = (I - t t^T)(R - P) is the contour-error vector estimated with the unit commanded
+velocity t (mm).
+
+Parameters
+----------
+kc : float
+    Proportional gain, V/mm (>= 0).
+ki : float
+    Integral gain, V/(mm s) (>= 0).)doc");
+    ccc.def(py::init([](double kc, double ki) { return std::make_shared<CrossCoupledController>(CrossCoupledSettings{kc, ki}); }),
+            py::arg("kc") = CrossCoupledSettings{}.kc, py::arg("ki") = CrossCoupledSettings{}.ki)
+        .def_property_readonly("kc", [](const CrossCoupledController& c) { return c.settings().kc; }, "V/mm")
+        .def_property_readonly("ki", [](const CrossCoupledController& c) { return c.settings().ki; }, "V/(mm s)")
+        .def_property_readonly("integrator", [](const CrossCoupledController& c) { return to_numpy(c.integrator()); },
+                               "integrated contour error sum(eps Ts), mm s");
+    add_step_methods(ccc);
+
+    auto rhc = py::class_<RhcController, Controller, std::shared_ptr<RhcController>>(
+        m, "RhcController",
+        R"doc(Receding-horizon LQ contouring controller (DESIGN.md section 5), q = 1..6 axes.
+
+Minimises eps(k+N)^T S eps(k+N) + sum_{i=k}^{k+N-1} [eps(i)^T Q eps(i) + u(i)^T R u(i)]
+over the first-order design models with the P loops closed, and applies u(k).
+
+Parameters
+----------
+horizon : int
+    N, control steps (>= 1).
+q, s : float
+    Stage and terminal contour-error weights Q and S, 1/mm^2 (>= 0).
+r : float
+    Control-effort weight R, 1/V^2 (> 0), on every axis.
+estimator : {"reference", "foot"}
+    Contour-error linearisation: the reference point and its tangent (the paper's) or the
+    foot point of the measured position, carried along the reference over the horizon.
+integral : float
+    Weight W of the integrated contour error z (mm s), 1/(mm^2 s^2); 0 turns integral action off.
+r_axis : sequence of float, optional
+    Per-axis R, 1/V^2 (overrides ``r``; one entry per machine axis).)doc");
+    rhc.def(py::init([](int horizon, double q, double s, double r, const std::string& estimator, double integral,
+                        std::optional<std::vector<double>> r_axis) {
+                RhcSettings st;
+                st.horizon = horizon;
+                st.q = q;
+                st.s = s;
+                st.r = r;
+                st.estimator = parse_estimator(estimator);
+                st.integral = integral;
+                if (r_axis) {
+                    if (r_axis->size() > static_cast<std::size_t>(kMaxAxes)) throw Error("rhc: r_axis has more than 6 entries");
+                    st.r_axis.resize(static_cast<int>(r_axis->size()));
+                    for (std::size_t i = 0; i < r_axis->size(); ++i) st.r_axis[static_cast<int>(i)] = (*r_axis)[i];
+                }
+                return std::make_shared<RhcController>(st);
+            }),
+            py::arg("horizon") = RhcSettings{}.horizon, py::arg("q") = RhcSettings{}.q, py::arg("s") = RhcSettings{}.s,
+            py::arg("r") = RhcSettings{}.r, py::arg("estimator") = "foot", py::arg("integral") = 0.0,
+            py::arg("r_axis") = py::none())
+        .def_property_readonly("q", [](const RhcController& c) { return c.settings().q; }, "stage weight Q, 1/mm^2")
+        .def_property_readonly("s", [](const RhcController& c) { return c.settings().s; }, "terminal weight S, 1/mm^2")
+        .def_property_readonly("r", [](const RhcController& c) { return c.settings().r; }, "effort weight R, 1/V^2")
+        .def_property_readonly("integral", [](const RhcController& c) { return c.settings().integral; },
+                               "integral weight W, 1/(mm^2 s^2)")
+        .def_property_readonly("estimator", [](const RhcController& c) { return to_string(c.settings().estimator); })
+        .def_property_readonly("needs_foot", &RhcController::needs_foot)
+        .def_property_readonly("states", &RhcController::states, "model states after reset(): 2q, or 3q with integral action")
+        .def_property_readonly(
+            "closed_loop_a", [](const RhcController& c) { return matrix_to_numpy(c.closed_loop_a()); },
+            "Abar = A - B Kp_sel (2q x 2q), states [p_1 v_1 ... p_q v_q] in mm and mm/s, after reset()")
+        .def_property_readonly("input_b", [](const RhcController& c) { return matrix_to_numpy(c.input_b().topRows(2 * c.axes())); },
+                               "B (2q x q): mm/V and (mm/s)/V, after reset()")
+        .def_property_readonly("kp", [](const RhcController& c) { return to_numpy(c.kp()); }, "P gains, V/mm")
+        .def_property_readonly("integrator", [](const RhcController& c) { return to_numpy(c.integrator()); },
+                               "integrated contour error z the next step starts from, mm s")
+        .def_property_readonly("last_estimate", [](const RhcController& c) { return to_numpy(c.last_estimate()); },
+                               "contour-error estimate at the last step, mm");
+    add_step_methods(rhc);
 }

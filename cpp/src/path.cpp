@@ -187,4 +187,31 @@ FootPoint Path::nearest(const Vector3& p, int hint_segment, double hint_s, doubl
     return best;
 }
 
+void Path::locate(double arc_mm, int hint_segment, int& segment, double& s) const {
+    segment = 0;
+    s = 0;
+    const int n = size();
+    if (n == 0) return;
+    arc_mm = std::clamp(arc_mm, 0.0, length());
+    int i = std::clamp(hint_segment, 0, n - 1);
+    while (i > 0 && arc_mm < cumulative_[static_cast<std::size_t>(i)]) --i;
+    while (i < n - 1 && arc_mm > cumulative_[static_cast<std::size_t>(i) + 1]) ++i;
+    if (segments_[static_cast<std::size_t>(i)].length <= 0) {
+        int j = i;
+        while (j < n - 1 && segments_[static_cast<std::size_t>(j)].length <= 0 &&
+               cumulative_[static_cast<std::size_t>(j) + 1] <= arc_mm)
+            ++j;
+        if (segments_[static_cast<std::size_t>(j)].length <= 0) {
+            j = i;
+            while (j > 0 && segments_[static_cast<std::size_t>(j)].length <= 0 &&
+                   cumulative_[static_cast<std::size_t>(j)] >= arc_mm)
+                --j;
+        }
+        if (segments_[static_cast<std::size_t>(j)].length > 0) i = j;
+    }
+    segment = i;
+    const Segment& seg = segments_[static_cast<std::size_t>(i)];
+    s = std::clamp(arc_mm - cumulative_[static_cast<std::size_t>(i)], 0.0, seg.length);
+}
+
 }  // namespace contourlab

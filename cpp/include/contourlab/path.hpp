@@ -81,6 +81,12 @@ public:
     /// stays under the best distance found plus window_mm.
     FootPoint nearest(const Vector3& p, int hint_segment, double hint_s, double window_mm = 2.0) const;
 
+    /// The segment and arc length within it (mm) of the point at arc length arc_mm from the
+    /// path start (clamped to [0, length()]), searched by walking from hint_segment. Where
+    /// zero-length segments (dwells, stops) share that arc length, a segment with length wins,
+    /// so that the location has a tangent.
+    void locate(double arc_mm, int hint_segment, int& segment, double& s) const;
+
 private:
     std::vector<Segment> segments_;
     std::vector<double> cumulative_;  // size() + 1 entries

@@ -28,7 +28,10 @@ def register(sub) -> None:
 def main(args) -> int:
     planned = load_and_plan(args)
     spec = controller_spec(args.controller, args)
-    run = simulate_with_progress(planned, spec)
+    # Per-step arrays are kept only when an output needs them: a program of millions of
+    # blocks would otherwise hold hundreds of MB of them.
+    keep = bool(getattr(args, "npz", None) or getattr(args, "plot", None))
+    run = simulate_with_progress(planned, spec, keep=keep)
     print_summary(planned, [run], sys.stdout)
     write_run_outputs(args, planned, [run])
     return 0

@@ -1,0 +1,42 @@
+"""``contourlab paper``: reproduce the paper's experiments, tables and figures."""
+
+from __future__ import annotations
+
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "paper",
+        help="reproduce the paper's experiments: tables, Figs. 4-8 as PNG",
+        description="Simulate the paper's straight line and circle at 30 m/min on the matched and "
+        "mismatched X-Y table (paper-xy, paper-xy-mismatch) under every controller (rhc with each "
+        "contour-error estimator), the same on paper-xy-realistic (encoder, saturation, friction, "
+        "a step load; rhc also with integral action), and the weight sweep of Fig. 8. Prints the "
+        "tables and writes the figures.",
+    )
+    p.add_argument("--out", default="paper-figures", metavar="DIR",
+                   help="folder for the PNG figures (created; default: %(default)s)")
+    p.add_argument("--json", metavar="FILE",
+                   help="save a list of metric objects, one per run, each naming its experiment, "
+                   "program, machine, controller and estimator")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from ..output import write_json
+    from ..paper import paper_table, realistic_table, run_paper, sweep_table, write_figures
+
+    result = run_paper()
+    print(paper_table(result))
+    print()
+    print(realistic_table(result))
+    print()
+    print(sweep_table(result))
+    figures = write_figures(result, args.out)
+    print()
+    print(f"figures: {', '.join(str(f) for f in figures)}")
+    if args.json:
+        write_json(args.json, [r.to_dict() for r in result.runs])
+    sys.stdout.flush()
+    return 0

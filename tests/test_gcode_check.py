@@ -1,0 +1,170 @@
+"""``contourlab check``: its JSON, its report, its errors; and the exact-path bounding box."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from contourlab.cli import main
+from contourlab.cli.check import path_bbox
+from contourlab.gcode import parse_gcode
+from contourlab.geometry import build_path
+
+PROGRAMS = Path(__file__).resolve().parent / "programs"
+CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "linuxcnc"
+S3 = math.sqrt(3.0)
+S34 = math.sqrt(34.0)
+
+
+def run_check(capsys, *argv):
+    code = main(["check", *map(str, argv)])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_bbox_of_arcs_is_exact():
+    # helix_planes.ngc: worked out in test_gcode.py; extremes: helix r=10 about the origin,
+    # the XZ arc about (5, 10, 6 - 5 sqrt 3) r=10 the long way (left, bottom, right), the YZ half
+    # circle about (10, 5, 3) r = sqrt 34 through its top
+    p = parse_gcode((PROGRAMS / "helix_planes.ngc").read_text())
+    lo, hi = path_bbox(p, build_path(p))
+    np.testing.assert_allclose(lo, [-10, -10, 6 - 5 * S3 - 10], atol=1e-9)
+    np.testing.assert_allclose(hi, [15, 10, 3 + S34], atol=1e-9)
+
+
+def test_bbox_of_lines_and_of_an_empty_program():
+    p = parse_gcode("G0 X-1 Y2 Z3\nG1 X4 Y-5 Z0 F100")
+    lo, hi = path_bbox(p, build_path(p))
+    assert lo.tolist() == [-1, -5, 0] and hi.tolist() == [4, 2, 3]
+    p = parse_gcode("(nothing)")
+    lo, hi = path_bbox(p, build_path(p))
+    assert lo.tolist() == hi.tolist() == [0, 0, 0]
+
+
+def test_bbox_contains_dense_samples_and_is_tight():
+    rng = np.random.default_rng(7)
+    lines = ["G21 G90 G17 F100", "G0 X0 Y0 Z0"]
+    x = y = 0.0
+    for k in range(60):
+        r = rng.uniform(0.5, 30)
+        a0 = math.atan2(-y, -x) if k == 0 else rng.uniform(0, 2 * math.pi)
+        cx, cy = x - r * math.cos(a0), y - r * math.sin(a0)
+        a1 = a0 + rng.uniform(-6, 6)
+        # small radius mismatch: the core makes a spiral
+        r1 = r * (1 + rng.uniform(-5e-4, 5e-4))
+        ex, ey = cx + r1 * math.cos(a1), cy + r1 * math.sin(a1)
+        g = "G2" if a1 < a0 else "G3"
+        lines.append(f"{rng.choice(['G17', 'G18', 'G19'])}")
+        plane = lines[-1]
+        if plane == "G17":
+            lines.append(f"{g} X{ex:.6f} Y{ey:.6f} Z{rng.uniform(-5, 5):.3f} I{cx - x:.6f} J{cy - y:.6f}")
+            x, y = float(f"{ex:.6f}"), float(f"{ey:.6f}")
+        else:
+            lines.append(f"G1 X{x:.6f} Y{y:.6f} Z0")
+            off = "I" if plane == "G18" else "J"
+            ax = "X" if plane == "G18" else "Y"
+            lines.append(f"{g} {ax}{(x if plane == 'G18' else y) + 2 * r:.6f} {off}{r:.6f} K0")
+            if plane == "G18":
+                x += 2 * float(f"{r:.6f}")
+            else:
+                y += 2 * float(f"{r:.6f}")
+    p = parse_gcode("\n".join(lines))
+    path = build_path(p)
+    lo, hi = path_bbox(p, path)
+    L = np.asarray(path.lengths)
+    seg = np.repeat(np.arange(len(p), dtype=np.int32), 4000)
+    s = (np.tile(np.linspace(0, 1, 4000), len(p)) * L[seg])
+    pts = np.asarray(path.points(seg, s))
+    assert (pts.min(axis=0) >= lo - 1e-12).all() and (pts.max(axis=0) <= hi + 1e-12).all()
+    # 4000 samples per block: the dense extreme is within r (1 - cos(pi/4000)) of the true one
+    np.testing.assert_allclose(pts.min(axis=0), lo, atol=2e-5)
+    np.testing.assert_allclose(pts.max(axis=0), hi, atol=2e-5)
+
+
+# --------------------------------------------------------------------------- the command
+
+
+@pytest.fixture
+def planner():
+    return pytest.importorskip("contourlab.planner")
+
+
+def test_check_json_fields(capsys, tmp_path, planner):
+    out = tmp_path / "check.json"
+    code, stdout, stderr = run_check(capsys, PROGRAMS / "helix_planes.ngc", "--json", out)
+    assert code == 0, stderr
+    data = json.loads(out.read_text())
+    for key in ("blocks", "feed_length_mm", "rapid_length_mm", "end_mm", "bbox_mm", "cycle_time_s", "warnings"):
+        assert key in data
+    assert data["blocks"] == 6
+    feed = 10 + math.hypot(40 * math.pi, 6) + 5 * math.pi + 50 * math.pi / 3 + math.pi * S34
+    assert data["feed_length_mm"] == pytest.approx(feed, rel=1e-6)
+    assert data["rapid_length_mm"] == 0.0
+    assert data["end_mm"] == pytest.approx([10, 0, 0], abs=1e-9)
+    np.testing.assert_allclose(data["bbox_mm"], [[-10, -10, 6 - 5 * S3 - 10], [15, 10, 3 + S34]], atol=1e-9)
+    # every feed move runs at F600 = 10 mm/s at most: the cycle takes at least length / 10 s
+    assert feed / 10.0 <= data["cycle_time_s"] < feed / 10.0 + 10.0
+    assert data["warnings"] == []
+    assert "path" in stdout and "bbox" in stdout and "cycle" in stdout
+
+
+def test_check_counts_rapids_dwells_and_warnings(capsys, tmp_path, planner):
+    prog = tmp_path / "p.ngc"
+    prog.write_text("G21 S1000 M3\nG0 X30 Y40\nG1 X30 Y50 F600\nG4 P2\nM5\nM2\n")
+    out = tmp_path / "c.json"
+    code, stdout, _ = run_check(capsys, prog, "--json", out, "--machine", "mill-xyz")
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["blocks"] == 3
+    assert data["rapid_length_mm"] == pytest.approx(50.0)
+    assert data["feed_length_mm"] == pytest.approx(10.0)
+    assert data["bbox_mm"] == [[0, 0, 0], [30, 50, 0]]
+    # at least the 2 s dwell, the 1 s feed at 10 mm/s and 50 mm of rapid at 500 mm/s
+    assert data["cycle_time_s"] >= 2.0 + 1.0 + 0.1
+    kinds = [w.split()[0] for w in data["warnings"]]
+    assert kinds[:3] == ["M3", "S", "M5"] or sorted(kinds[:3]) == ["M3", "M5", "S"]
+    assert all(f"warning: {w}" in stdout for w in data["warnings"])
+
+
+def test_check_machine_file(capsys, tmp_path, planner):
+    import contourlab
+
+    toml = Path(contourlab.__file__).parent / "machines" / "mill-xyz.toml"
+    code, _, err = run_check(capsys, PROGRAMS / "inch_units.ngc", "--machine", toml)
+    assert code == 0, err
+
+
+def test_check_bad_program_exits_2_with_one_compiler_style_line(capsys, tmp_path, planner):
+    prog = tmp_path / "bad.ngc"
+    prog.write_text("G21\nG1 X1 X2 F10\n")
+    out = tmp_path / "never.json"
+    code, stdout, stderr = run_check(capsys, prog, "--json", out)
+    assert code == 2
+    assert stderr.strip() == f"{prog}:2:7: error: Multiple X words on one line"
+    assert not out.exists()
+
+
+def test_check_unreadable_and_unknown_machine(capsys, tmp_path, planner):
+    code, _, stderr = run_check(capsys, tmp_path / "missing.ngc")
+    assert code == 2 and stderr.startswith(f"{tmp_path / 'missing.ngc'}:0:0: error: cannot read program")
+    code, _, stderr = run_check(capsys, PROGRAMS / "inch_units.ngc", "--machine", "no-such-machine")
+    assert code == 2 and "unknown machine" in stderr
+
+
+@pytest.mark.skipif(not CORPUS.is_dir(), reason="corpus not found")
+def test_check_runs_the_corpus(capsys, tmp_path, planner):
+    for path in sorted(CORPUS.glob("*.ngc")):
+        out = tmp_path / (path.stem + ".json")
+        code, _, stderr = run_check(capsys, path, "--json", out)
+        if path.name.startswith("bad-"):
+            assert code == 2 and stderr.startswith(f"{path}:2:1: error: ")
+            continue
+        assert code == 0, (path, stderr)
+        data = json.loads(out.read_text())
+        assert data["blocks"] > 0 and data["cycle_time_s"] > 0
+        lo, hi = np.array(data["bbox_mm"])
+        assert (lo <= np.array(data["end_mm"]) + 1e-9).all() and (np.array(data["end_mm"]) <= hi + 1e-9).all()

@@ -1,0 +1,204 @@
+"""Property and fuzz tests of the G-code parser.
+
+Whatever the input (mutated valid programs, huge numbers, unicode, binary junk, very long
+lines), the parser either returns a Program whose geometry the C++ core accepts, or raises
+GCodeError pointing at a real line (>= 1) and column (>= 1); never anything else, and quickly.
+Valid generated programs must give the same Program through the fast path as through the exact
+lexer, and agree with the independent reference interpreter of test_gcode_corpus.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from contourlab.errors import GCodeError  # noqa: E402
+from contourlab.gcode import parse_gcode  # noqa: E402
+from contourlab.geometry import build_path  # noqa: E402
+from contourlab.program import ARC_CCW, ARC_CW, LINE, RAPID  # noqa: E402
+
+from test_gcode_corpus import reference_lengths  # noqa: E402
+
+FUZZ = settings(max_examples=1000, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
+
+coord = st.integers(-20000, 20000).map(lambda v: v / 100.0)  # 0.01 mm grid, |v| <= 200
+
+
+@st.composite
+def valid_program(draw) -> str:
+    """A valid LinuxCNC program: lines, centre- and radius-format arcs, modes, comments."""
+    lines = [draw(st.sampled_from(["G21 G90 G17", "g21 g90", "G21\nG90 G94", "%\nG21 G90"]))]
+    x = y = z = 0.0
+    feed_set = False
+    plane = 17
+    for _ in range(draw(st.integers(1, 25))):
+        kind = draw(st.sampled_from(["rapid", "line", "line", "arc_ijk", "arc_r", "modal", "plane", "dwell",
+                                     "comment", "spindle"]))
+        n = f"N{draw(st.integers(1, 99999))} " if draw(st.booleans()) else ""
+        if kind == "rapid":
+            x, y, z = draw(coord), draw(coord), draw(coord)
+            lines.append(f"{n}G0 X{x:.2f} Y{y:.2f} Z{z:.2f}")
+        elif kind in ("line", "modal"):
+            x, y = draw(coord), draw(coord)
+            f = "" if feed_set and draw(st.booleans()) else f" F{draw(st.integers(1, 5000))}"
+            feed_set = True
+            g = "" if kind == "modal" else "G1 "
+            if kind == "modal":
+                lines.append(f"G1{f}")
+            lines.append(f"{n}{g}X{x:.2f} Y{y:.2f}" + ("" if kind == "modal" else f))
+        elif kind in ("arc_ijk", "arc_r"):
+            if plane != 17:
+                lines.append("G17")
+                plane = 17
+            r = draw(st.integers(100, 5000)) / 100.0
+            a0 = draw(st.floats(0, 2 * math.pi))
+            da = draw(st.floats(0.2, 2 * math.pi - 0.2))
+            cw = draw(st.booleans())
+            cx_, cy_ = x - r * math.cos(a0), y - r * math.sin(a0)
+            a1 = a0 - da if cw else a0 + da
+            ex, ey = cx_ + r * math.cos(a1), cy_ + r * math.sin(a1)
+            g = "G2" if cw else "G3"
+            if kind == "arc_r" and abs(da - math.pi) < 0.05:
+                continue  # a near-semicircle R arc is ill-conditioned at 4 decimals
+            f = "" if feed_set else " F100"
+            feed_set = True
+            if kind == "arc_ijk":
+                lines.append(f"{n}{g} X{ex:.4f} Y{ey:.4f} I{cx_ - x:.4f} J{cy_ - y:.4f}{f}")
+            else:
+                rr = r if da <= math.pi else -r
+                lines.append(f"{n}{g} X{ex:.4f} Y{ey:.4f} R{rr:.4f}{f}")
+            x, y = float(f"{ex:.4f}"), float(f"{ey:.4f}")
+        elif kind == "plane":
+            plane = draw(st.sampled_from([17, 18, 19]))
+            lines.append(f"G{plane}")
+        elif kind == "dwell":
+            lines.append(f"G4 P{draw(st.integers(0, 100)) / 10}")
+        elif kind == "comment":
+            lines.append(draw(st.sampled_from(["(a comment)", "; note", "(MSG, hi)", ""])))
+        else:
+            lines.append(f"S{draw(st.integers(0, 20000))} M3")
+    lines.append(draw(st.sampled_from(["M2", "M30", ""] + (["%"] if lines[0].startswith("%") else []))))
+    return "\n".join(lines) + "\n"
+
+
+def check_outcome(text: str) -> None:
+    """Only GCodeError (on a real line and column) or a Program the core can build."""
+    t0 = time.perf_counter()
+    try:
+        program = parse_gcode(text, filename="fuzz.nc")
+    except GCodeError as exc:
+        nlines = text.count("\n") + 1
+        assert 1 <= exc.line <= nlines, (exc.line, str(exc))
+        assert exc.column >= 1, str(exc)
+        assert exc.file == "fuzz.nc"
+        assert str(exc).startswith(f"fuzz.nc:{exc.line}:{exc.column}: error: ")
+    else:
+        n = len(program)
+        for name in ("start", "end", "center"):
+            arr = getattr(program, name)
+            assert arr.shape == (n, 3) and np.isfinite(arr).all()
+        assert (program.line >= 1).all()
+        assert (program.turns >= 0).all()
+        path = build_path(program)  # validated arcs never have a zero radius
+        assert np.isfinite(np.asarray(path.lengths)).all()
+    assert time.perf_counter() - t0 < 5.0
+
+
+_ALPHABET = "GXYZIJKRFPMSTNO0123456789.-+ \t()%;/#[]@^$!\n\r" + "Ωé\u2028\x00\x0b"
+_HUGE = ["1e308", "9" * 400, "-" + "9" * 320, ".0000000000000000000001", "1" + "0" * 30, "99999999999999999"]
+
+
+@st.composite
+def mutated(draw) -> str:
+    text = draw(valid_program())
+    for _ in range(draw(st.integers(1, 6))):
+        op = draw(st.sampled_from(["insert", "delete", "replace", "huge", "long", "unicode", "swap"]))
+        pos = draw(st.integers(0, len(text)))
+        if op == "insert":
+            text = text[:pos] + draw(st.text(alphabet=_ALPHABET, min_size=1, max_size=4)) + text[pos:]
+        elif op == "delete":
+            end = min(len(text), pos + draw(st.integers(1, 5)))
+            text = text[:pos] + text[end:]
+        elif op == "replace" and pos < len(text):
+            text = text[:pos] + draw(st.sampled_from(_ALPHABET)) + text[pos + 1:]
+        elif op == "huge":
+            text = text[:pos] + draw(st.sampled_from("XYZIJKRFPST")) + draw(st.sampled_from(_HUGE)) + text[pos:]
+        elif op == "long":
+            unit = draw(st.sampled_from(["X1", " ", "(", "G1 ", "9", "-", "((", "Y1 X", "x.5"]))
+            text = text[:pos] + unit * (10000 // len(unit)) + "\n" + text[pos:]
+        elif op == "unicode":
+            text = text[:pos] + draw(st.text(min_size=1, max_size=3)) + text[pos:]
+        else:
+            lines = text.split("\n")
+            i = draw(st.integers(0, len(lines) - 1))
+            j = draw(st.integers(0, len(lines) - 1))
+            lines[i], lines[j] = lines[j], lines[i]
+            text = "\n".join(lines)
+    return text
+
+
+@FUZZ
+@given(mutated())
+def test_mutated_programs_give_gcode_errors_or_valid_programs(text):
+    check_outcome(text)
+
+
+@settings(max_examples=150, deadline=2000)
+@given(st.binary(max_size=600), st.sampled_from(["latin-1", "surrogateescape"]))
+def test_binary_junk(data, how):
+    text = data.decode("latin-1") if how == "latin-1" else data.decode("utf-8", errors="surrogateescape")
+    check_outcome(text)
+    check_outcome("G21 G90\nG1 F100 X1\n" + text + "\nG1 X2\n")
+
+
+@settings(max_examples=150, deadline=2000)
+@given(st.lists(st.text(alphabet="GXYZFIJKRgxyzfijkr0123456789.-+ \t", max_size=40), max_size=20))
+def test_plain_word_soup(lines):
+    # only the characters of the fast path: exercises its fall-back to the general path
+    check_outcome("G1 F100\n" + "\n".join(lines))
+
+
+@pytest.mark.parametrize("text", [
+    "G1 X" + "1" * 10000,
+    "G1 F1 " + "X1 " * 4000,
+    "(" * 10000,
+    "(" + "a" * 10000 + ")",
+    " " * 10000 + "G1",
+    "G1 F100 X1" + " " * 10000 + "Y2",
+    "G1 X" + "9" * 5000 + "." + "9" * 5000 + " F1",
+    "G1 X1 " + "- " * 5000 + "1 F1",
+    "G1 X" + "-" * 10000 + "1 F1",
+    "\n" * 20000 + "G1 X1",
+    "G1 F1 X1 " + "Y1 " * 3000 + "!",  # a near-miss of the plain-line regex must stay linear
+])
+def test_long_lines_finish_quickly(text):
+    check_outcome(text)
+
+
+def _slow(text: str) -> str:
+    return "\n".join(line + " ( )" if line.strip() and line.strip() != "%" else line for line in text.split("\n"))
+
+
+@settings(max_examples=150, deadline=3000)
+@given(valid_program())
+def test_valid_programs_parse_and_match_the_reference(text):
+    program = parse_gcode(text)
+    # the exact lexer and the general path give the same program
+    slow = parse_gcode(_slow(text))
+    for name in ("motion", "start", "end", "center", "normal_axis", "turns", "feed", "block_time", "dwell", "line"):
+        np.testing.assert_array_equal(getattr(program, name), getattr(slow, name), err_msg=name)
+    # and an independent interpreter measures the same path
+    lengths = np.asarray(build_path(program).lengths)
+    feed = lengths[np.isin(program.motion, (LINE, ARC_CW, ARC_CCW))].sum()
+    rapid = lengths[program.motion == RAPID].sum()
+    ref_feed, ref_rapid, ref_end = reference_lengths(text)
+    assert feed == pytest.approx(ref_feed, rel=1e-6, abs=1e-6)
+    assert rapid == pytest.approx(ref_rapid, rel=1e-6, abs=1e-6)
+    np.testing.assert_allclose(program.end_position, ref_end, atol=1e-9)

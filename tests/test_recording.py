@@ -1,0 +1,331 @@
+"""Rerun recordings: layout, values read back against the run, blueprint, interruption."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("contourlab.planner")
+rerun = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+
+from contourlab.controllers import CONTROLLERS, ControllerSpec  # noqa: E402
+from contourlab.machine import Machine  # noqa: E402
+from contourlab.planner import plan  # noqa: E402
+from contourlab.program import ARC_CCW, DWELL, LINE, RAPID, Program  # noqa: E402
+from contourlab.recording import (  # noqa: E402
+    PATH_MAX_POINTS,
+    Recording,
+    controller_names,
+    record_runs,
+    sample_program_path,
+)
+from contourlab.simulate import simulate  # noqa: E402
+
+RERUN_CLI = Path(sys.executable).with_name("rerun")
+
+
+# -- helpers (also used by test_compare.py) --------------------------------------------------
+
+def read_rrd(path):
+    """Every entity of the first recording in a file, rows sorted by step.
+
+    Returns
+    -------
+    temporal : dict
+        entity path -> {"step": (n,) int64, "time_ns": (n,) int64, component: list of row values}
+    static : dict
+        entity path -> {component: first row's value}
+    """
+    temporal: dict = {}
+    static: dict = {}
+    for ch in RrdReader(path).stream():
+        rb = ch.to_record_batch()
+        cols = [c for c in rb.schema.names if ":" in c]
+        if ch.is_static:
+            static.setdefault(ch.entity_path, {}).update({c: rb.column(c)[0].as_py() for c in cols})
+            continue
+        e = temporal.setdefault(ch.entity_path, {"step": [], "time_ns": []})
+        e["step"].append(rb.column("step").to_numpy())
+        e["time_ns"].append(rb.column("time").cast("int64").to_numpy())
+        for c in cols:
+            e.setdefault(c, []).extend(rb.column(c).to_pylist())
+    for e in temporal.values():
+        step = np.concatenate(e.pop("step"))
+        time_ns = np.concatenate(e.pop("time_ns"))
+        order = np.argsort(step, kind="stable")
+        e["step"], e["time_ns"] = step[order], time_ns[order]
+        for c in list(e):
+            if c not in ("step", "time_ns"):
+                e[c] = [e[c][i] for i in order]
+    return temporal, static
+
+
+def scalars(temporal, entity):
+    """(n,) float64 of a Scalars entity (one scalar per row)."""
+    rows = temporal[entity]["Scalars:scalars"]
+    assert all(len(r) == 1 for r in rows)
+    return np.array([r[0] for r in rows])
+
+
+def verify(path):
+    """``rerun rrd verify`` must accept the file."""
+    res = subprocess.run([str(RERUN_CLI), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr + res.stdout
+
+
+def small_program(filename="small"):
+    """A rapid, a dwell, a line and a full circle (XY plane, Z constant at 5 mm)."""
+    z = 5.0
+    motion = [RAPID, DWELL, LINE, ARC_CCW]
+    start = [(0, 0, z), (10, 0, z), (10, 0, z), (30, 0, z)]
+    end = [(10, 0, z), (10, 0, z), (30, 0, z), (30, 0, z)]
+    center = [(0, 0, 0), (0, 0, 0), (0, 0, 0), (20, 0, z)]
+    feed = [np.nan, np.nan, 200.0, 200.0]
+    dwell = [0, 0.05, 0, 0]
+    return Program.from_columns(motion=motion, start=start, end=end, center=center, feed=feed,
+                                dwell=dwell, filename=filename)
+
+
+@pytest.fixture(scope="module")
+def planned_xy():
+    return plan(small_program(), Machine.preset("paper-xy"))
+
+
+@pytest.fixture(scope="module")
+def planned_xyz():
+    return plan(small_program(), Machine.preset("mill-xyz"))
+
+
+# -- names and the programmed path -----------------------------------------------------------
+
+def test_controller_names_carry_the_estimator_only_when_both_run():
+    foot = ControllerSpec("rhc", estimator="foot")
+    ref = ControllerSpec("rhc", estimator="reference")
+    p = ControllerSpec("p")
+    assert controller_names([p, foot]) == ["p", "rhc"]
+    assert controller_names([p, foot, ref]) == ["p", "rhc-foot", "rhc-reference"]
+    assert controller_names(["p", "pff", "ccc", "rhc"]) == ["p", "pff", "ccc", "rhc"]
+    # Same controller twice with different tuning: still distinct entities.
+    assert controller_names([foot, ControllerSpec("rhc", estimator="foot", q=10.0)]) == ["rhc", "rhc-2"]
+
+
+def test_program_path_is_exact_and_smooth(planned_xyz):
+    pts, offsets, rapid = sample_program_path(planned_xyz, tolerance_mm=1e-3)
+    # Strips: the rapid, then the feed moves (line + circle; the dwell does not break it).
+    assert list(rapid) == [True, False]
+    assert offsets[0] == 0 and offsets[-1] == len(pts)
+    feed = pts[offsets[1]:offsets[2]]
+    np.testing.assert_allclose(feed[0], (10, 0, 5))
+    np.testing.assert_allclose(feed[-1], (30, 0, 5), atol=1e-9)
+    on_circle = feed[np.abs(feed[:, 1]) > 1e-9]
+    # Vertices lie on the exact circle; chords' midpoints within the tolerance of it.
+    r = np.hypot(on_circle[:, 0] - 20, on_circle[:, 1])
+    np.testing.assert_allclose(r, 10.0, atol=1e-9)
+    arc = feed[1:]  # from the line's end (30, 0) round the circle
+    mid = 0.5 * (arc[1:] + arc[:-1])
+    sagitta = 10.0 - np.hypot(mid[:, 0] - 20, mid[:, 1])
+    assert sagitta.max() <= 1e-3 + 1e-12
+    assert np.all(pts[:, 2] == 5.0)
+
+
+def test_program_path_stays_bounded_for_huge_programs():
+    # 300,000 short lines alternating with rapids every 1000 blocks, and 2,000 fine circles.
+    n = 300_000
+    x = np.arange(n + 1) * 0.01
+    y = np.sin(x)
+    start = np.column_stack([x[:-1], y[:-1], np.zeros(n)])
+    end = np.column_stack([x[1:], y[1:], np.zeros(n)])
+    motion = np.full(n, LINE, dtype=np.int8)
+    motion[::1000] = RAPID
+    m = 2000
+    cstart = np.tile(end[-1], (m, 1))
+    center = np.zeros((n + m, 3))
+    center[n:] = cstart + (0.5, 0, 0)
+    prog = Program.from_columns(
+        motion=np.concatenate([motion, np.full(m, ARC_CCW, dtype=np.int8)]),
+        start=np.vstack([start, cstart]), end=np.vstack([end, cstart]), center=center,
+        feed=np.full(n + m, 100.0))
+    planned = plan(prog, Machine.preset("mill-xyz"))
+    pts, offsets, rapid = sample_program_path(planned)
+    assert len(pts) <= PATH_MAX_POINTS
+    assert offsets[-1] == len(pts) and np.all(np.diff(offsets) >= 1)
+    assert len(rapid) == len(offsets) - 1
+    # Thinning keeps every strip's end points: the path still ends where the program does.
+    np.testing.assert_allclose(pts[-1], cstart[-1], atol=1e-9)
+
+
+# -- recording layout and values ---------------------------------------------------------------
+
+@pytest.mark.parametrize("machine_fixture", ["planned_xy", "planned_xyz"])
+def test_streamed_recording_matches_the_run(tmp_path, request, machine_fixture):
+    planned = request.getfixturevalue(machine_fixture)
+    spec = ControllerSpec("p")
+    rrd = tmp_path / "run.rrd"
+    # Small chunks so that the tool path is streamed across several chunks.
+    with Recording(rrd, planned, [spec]) as rec:
+        run = simulate(planned, spec, on_chunk=rec.chunk_logger(spec), chunk_steps=97)
+        rec.log_metrics(spec, run.metrics)
+    verify(rrd)
+    temporal, static = read_rrd(rrd)
+    steps = run.metrics.steps
+    axes = planned.machine.axis_names
+    expected = {"/p/contour_error", "/p/feed", "/p/tool_path", "/program/feed"}
+    expected |= {f"/p/tracking_error/{a}" for a in axes} | {f"/p/command/{a}" for a in axes}
+    assert set(temporal) == expected
+    assert {"/program/path", "/program/info", "/p/metrics"} <= set(static)
+
+    ce = temporal["/p/contour_error"]
+    assert len(ce["step"]) == steps  # one row per control step
+    np.testing.assert_array_equal(ce["step"], np.arange(steps))
+    np.testing.assert_array_equal(ce["time_ns"], np.arange(steps) * round(planned.machine.ts * 1e9))
+    np.testing.assert_array_equal(scalars(temporal, "/p/contour_error"), run.contour_error)
+    for i, a in enumerate(axes):
+        np.testing.assert_array_equal(scalars(temporal, f"/p/tracking_error/{a}"), run.reference[:, i] - run.position[:, i])
+        np.testing.assert_array_equal(scalars(temporal, f"/p/command/{a}"), run.command[:, i])
+    np.testing.assert_allclose(scalars(temporal, "/p/feed"), np.linalg.norm(run.velocity, axis=1), rtol=1e-12)
+    np.testing.assert_array_equal(scalars(temporal, "/program/feed"), run.feed)
+
+    # Tool path: consecutive pieces share their end points and together are every sample.
+    tp = temporal["/p/tool_path"]
+    pieces = [np.array(row[0]) for row in tp["LineStrips3D:strips"]]
+    joined = np.vstack([pieces[0]] + [p[1:] for p in pieces[1:]])
+    for a_, b_ in zip(pieces[:-1], pieces[1:]):
+        np.testing.assert_array_equal(a_[-1], b_[0])
+    assert len(joined) == steps
+    assert tp["step"][-1] == steps - 1
+    p3 = np.full((steps, 3), 5.0)  # the program's constant Z pads a 2-axis machine
+    p3[:, : len(axes)] = run.position
+    np.testing.assert_allclose(joined, p3.astype(np.float32), rtol=0, atol=1e-5)
+
+    # Static programmed path and styles.
+    assert static["/program/path"]["LineStrips3D:strips"]
+    assert static["/p/contour_error"]["SeriesLines:names"] == ["p"]
+    assert "contour_error_max_mm" in static["/p/metrics"]["TextDocument:text"][0]
+
+
+def test_blueprint_is_embedded(tmp_path, planned_xyz):
+    rrd = tmp_path / "bp.rrd"
+    specs = [ControllerSpec("p")]
+    with Recording(rrd, planned_xyz, specs):
+        pass
+    reader = RrdReader(rrd)
+    assert len(reader.recordings()) == 1
+    blueprints = reader.blueprints()
+    assert blueprints, "no blueprint in the file"
+    entities = {ch.entity_path for ch in reader.stream(store=blueprints[-1])}
+    assert any(e.startswith("/view/") for e in entities)
+    assert "/viewport" in entities
+    verify(rrd)
+
+
+def test_one_recording_holds_every_run(tmp_path, planned_xy):
+    specs = [ControllerSpec("p")]
+    if "rhc" in CONTROLLERS:
+        specs += [ControllerSpec("rhc", estimator="foot"), ControllerSpec("rhc", estimator="reference")]
+    elif "pff" in CONTROLLERS:
+        specs += [ControllerSpec("pff")]
+    runs = [simulate(planned_xy, s) for s in specs]
+    rrd = tmp_path / "all.rrd"
+    record_runs(rrd, planned_xy, specs, runs)
+    verify(rrd)
+    temporal, _ = read_rrd(rrd)
+    for name, run in zip(controller_names(specs), runs):
+        assert len(temporal[f"/{name}/contour_error"]["step"]) == run.metrics.steps
+        np.testing.assert_array_equal(scalars(temporal, f"/{name}/contour_error"), run.contour_error)
+    if "rhc" in CONTROLLERS:
+        assert "/rhc-foot/contour_error" in temporal and "/rhc-reference/contour_error" in temporal
+
+
+def test_failed_run_leaves_a_readable_recording(tmp_path, planned_xyz):
+    spec = ControllerSpec("p")
+    rrd = tmp_path / "partial.rrd"
+    rec = Recording(rrd, planned_xyz, [spec])
+    logger = rec.chunk_logger(spec)
+    seen = []
+
+    def on_chunk(chunk):
+        logger(chunk)
+        seen.append(len(chunk["t"]))
+        if len(seen) == 3:
+            raise KeyboardInterrupt  # as Ctrl-C would, from inside the simulation loop
+
+    with pytest.raises(KeyboardInterrupt):
+        with rec:
+            simulate(planned_xyz, spec, on_chunk=on_chunk, chunk_steps=50)
+    verify(rrd)
+    temporal, _ = read_rrd(rrd)
+    assert len(temporal["/p/contour_error"]["step"]) == sum(seen) == 150
+
+
+# -- Ctrl-C on the command line ----------------------------------------------------------------
+
+def _interrupt(cmd, cwd, rrd: Path, min_bytes=8_000_000, timeout=60):
+    """Start a command, send SIGINT once its .rrd holds data, return (returncode, stderr).
+
+    ``min_bytes`` is past the static programmed path (at most ~2.4 MB) and the blueprint: some
+    simulated steps are in the file (one 65536-step chunk is ~14 MB)."""
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    # SIGINT back to the default so Python installs its handler even if this test runs from a
+    # shell that started it in the background (which ignores SIGINT in its children).
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.monotonic()
+    try:
+        while not (rrd.exists() and rrd.stat().st_size >= min_bytes):
+            if proc.poll() is not None:
+                out, err = proc.communicate()
+                pytest.fail(f"finished before it could be interrupted (rc {proc.returncode}): {err}")
+            if time.monotonic() - t0 > timeout:
+                pytest.fail("no recording data appeared")
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, err
+
+
+LONG_PROGRAM = """\
+(an hour of circles: far longer than the test waits)
+G21 G90 G17
+G0 X20 Y0
+G3 X20 Y0 I-20 J0 P3000 F6000
+M2
+"""
+
+
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_ctrl_c_leaves_a_readable_rrd_and_no_half_outputs(tmp_path, command):
+    pytest.importorskip("contourlab.gcode")
+    prog = tmp_path / "long.nc"
+    prog.write_text(LONG_PROGRAM)
+    rrd = tmp_path / "x.rrd"
+    args = ["--controller", "p"] if command == "run" else ["--controllers", "p"]
+    cmd = [sys.executable, "-m", "contourlab", command, str(prog), *args, "--rrd", str(rrd),
+           "--json", "m.json", "--npz", "m.npz", "--plot", "m.png"]
+    rc, err = _interrupt(cmd, tmp_path, rrd)
+    assert rc == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    # No result file, not even a temporary one: only the program and the recording.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.nc", "x.rrd"]
+    verify(rrd)
+    temporal, static = read_rrd(rrd)
+    rows = len(temporal["/p/contour_error"]["step"])
+    assert 0 < rows < 3_000 * 2 * math.pi * 20 / 100 / 1e-3  # some, not all, of the program
+    np.testing.assert_array_equal(temporal["/p/contour_error"]["step"], np.arange(rows))
+    for entity in ("/p/tracking_error/X", "/p/command/Y", "/p/feed"):
+        assert len(temporal[entity]["step"]) == rows
+    assert "/program/path" in static
+    assert "/p/metrics" not in static  # the run never finished

@@ -1,0 +1,343 @@
+"""The contouring controllers: the C++ RHC against two numpy solutions of the same horizon
+problem, the tuning's stability, and whole runs (integral action, pff, ccc, divergence)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from contourlab import _core, rhc_numpy
+from contourlab.controllers import (
+    CONTROLLERS,
+    DEFAULT_HORIZON,
+    DEFAULT_INTEGRAL,
+    DEFAULT_Q,
+    DEFAULT_R,
+    DEFAULT_S,
+    ControllerSpec,
+    make_controller,
+)
+from contourlab.machine import Axis, Machine
+from contourlab.program import ARC_CCW, DWELL, LINE, RAPID, Program
+
+REL = 1e-9
+
+
+# ---------------------------------------------------------------------------------------
+# One control step against the numpy oracles
+
+
+def random_machine(rng, q):
+    axes = []
+    for i in range(q):
+        tau = 10 ** rng.uniform(-4, -2.5)
+        kv = rng.uniform(20, 150)
+        axes.append(Axis(name="XYZABC"[i], kp=rng.uniform(0.2, 2.0), design_tau=tau, design_kv=kv, tau=tau, kv=kv))
+    return Machine(name="random", axes=tuple(axes), ts=rng.choice([5e-4, 1e-3, 2e-3]))
+
+
+def random_window(rng, q, rows):
+    reference = np.cumsum(rng.normal(scale=0.5, size=(rows, q)), axis=0) + rng.normal(scale=10, size=q)
+    tangent = rng.normal(size=(rows, q))
+    # Some standing rows (zero tangent: M = I) and some unnormalised tangents.
+    tangent[rng.random(rows) < 0.2] = 0.0
+    tangent *= rng.uniform(0.1, 3.0, size=(rows, 1))
+    position = reference[0] + rng.normal(scale=0.5, size=q)
+    velocity = rng.normal(scale=100, size=q)
+    return reference, tangent, position, velocity
+
+
+def model(controller_machine):
+    m = controller_machine
+    return rhc_numpy.closed_loop_model([a.design_tau for a in m.axes], [a.design_kv for a in m.axes],
+                                       [a.kp for a in m.axes], m.ts)
+
+
+def stacked_state(position, velocity):
+    return np.column_stack([position, velocity]).ravel()
+
+
+def close(a, b, rel=REL):
+    return np.linalg.norm(a - b) <= rel * max(np.linalg.norm(b), 1e-12)
+
+
+CASES = [(q, seed) for q in (1, 2, 3, 6) for seed in range(12)]
+
+
+@pytest.mark.parametrize("q,seed", CASES)
+def test_cpp_step_equals_dense_least_squares_and_numpy_recursion(q, seed):
+    rng = np.random.default_rng(1000 * q + seed)
+    m = random_machine(rng, q)
+    N = int(rng.choice([1, 2, 3, 7, 20, 45]))
+    Q, S = 10 ** rng.uniform(0, 4, size=2)
+    R = 10 ** rng.uniform(-2, 1)
+    per_axis = rng.random() < 0.3
+    r_axis = list(10 ** rng.uniform(-2, 1, size=q)) if per_axis else None
+    c = _core.RhcController(horizon=N, q=Q, s=S, r=R, estimator="reference", r_axis=r_axis)
+    c.reset(m.to_core())
+    A, B, Kp = model(m)
+    np.testing.assert_allclose(c.closed_loop_a, A, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(c.input_b, B, rtol=1e-13, atol=1e-15)
+    Rw = np.array(r_axis) if per_axis else R
+    for _ in range(4):
+        reference, tangent, p, v = random_window(rng, q, N + 1 + int(rng.integers(0, 3)))
+        u = c.control(p, v, reference, tangent)
+        A_seq, w_seq, C_seq, d_seq = rhc_numpy.rhc_problem(A, B, Kp, reference[: N + 1], tangent[: N + 1])
+        x0 = stacked_state(p, v)
+        dense = rhc_numpy.rhc_input_dense(A_seq, B, w_seq, C_seq, d_seq, Q, S, Rw, x0)
+        recursion = rhc_numpy.rhc_input(A_seq, B, w_seq, C_seq, d_seq, Q, S, Rw, x0)
+        assert close(u, dense), (u, dense)
+        assert close(recursion, dense), (recursion, dense)
+
+
+@pytest.mark.parametrize("q,seed", [(q, s) for q in (1, 2, 3, 6) for s in range(4)])
+def test_integral_action_step_equals_augmented_problem(q, seed):
+    """With integral action the C++ step is the augmented problem's first input, its
+    integrator z is projected onto the normal space and then advanced by Ts eps(k)."""
+    rng = np.random.default_rng(77 + 10 * q + seed)
+    m = random_machine(rng, q)
+    N = int(rng.choice([2, 5, 20]))
+    Q, S, R, W = 300.0, 800.0, 0.7, 10 ** rng.uniform(4, 8)
+    c = _core.RhcController(horizon=N, q=Q, s=S, r=R, estimator="reference", integral=W)
+    c.reset(m.to_core())
+    assert c.states == 3 * q
+    A, B, Kp = model(m)
+    z = np.zeros(q)
+    for _ in range(3):
+        reference, tangent, p, v = random_window(rng, q, N + 1)
+        C0, d0 = rhc_numpy.contour_output(tangent[0], reference[0])
+        t0 = tangent[0] / np.linalg.norm(tangent[0]) if np.linalg.norm(tangent[0]) > 1e-12 else np.zeros(q)
+        np.testing.assert_allclose(c.integrator, z, rtol=1e-12, atol=1e-15)
+        z = z - t0 * (t0 @ z)  # the step acts on the integrator's normal part only
+        u = c.control(p, v, reference, tangent)
+        A_seq, w_seq, C_seq, d_seq = rhc_numpy.rhc_problem(A, B, Kp, reference, tangent)
+        aug = rhc_numpy.augment_integral(A_seq, B, w_seq, C_seq, d_seq, m.ts)
+        Qa = np.diag([Q] * q + [W] * q)
+        Sa = np.diag([S] * q + [W] * q)
+        x0 = np.concatenate([stacked_state(p, v), z])
+        dense = rhc_numpy.rhc_input_dense(*aug, Qa, Sa, R, x0)
+        recursion = rhc_numpy.rhc_input(*aug, Qa, Sa, R, x0)
+        assert close(u, dense, 1e-8), (u, dense)
+        assert close(recursion, dense, 1e-8)
+        eps = C0 @ stacked_state(p, v) + d0
+        z = z + m.ts * eps
+        np.testing.assert_allclose(c.last_estimate, eps, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(c.integrator, z, rtol=1e-12, atol=1e-15)
+
+
+def test_foot_estimator_carries_the_foot_point_along_the_reference():
+    """Stage i linearises at the path point the foot point's lag behind R(i), with its tangent."""
+    rng = np.random.default_rng(5)
+    m = Machine.preset("paper-xy-mismatch")
+    line = _core.Segment.line(np.array([0.0, 0, 0]), np.array([10.0, 0, 0]))
+    arc = _core.Segment.arc(np.array([10.0, 0, 0]), np.array([10.0, 0, 0]), np.array([10.0, 8, 0]), 2, False, 0)
+    path = _core.Path([line, arc])
+    N = 30
+    c = _core.RhcController(horizon=N, q=500.0, s=2000.0, r=0.3, estimator="foot")
+    c.reset(m.to_core())
+    offsets = np.concatenate([[0.0], np.cumsum(path.lengths)])
+    A, B, Kp = model(m)
+    for start in (2.0, 7.0, 9.5, 20.0):
+        g = start + 0.5 * np.arange(N + 1)  # arc length of R(k..k+N) along the path
+        seg = np.searchsorted(offsets[1:], g, side="left").clip(0, 1).astype(np.int32)
+        s = g - offsets[seg]
+        reference = path.points(seg, s)[:, :2]
+        tangent = path.tangents(seg, s)[:, :2]
+        # The axes lag by a few mm and sit off the path.
+        lag = rng.uniform(1.0, 4.0)
+        gl = max(g[0] - lag, 0.0)
+        sl = np.searchsorted(offsets[1:], gl, side="left").clip(0, 1)
+        behind = path.points(np.array([sl], np.int32), np.array([gl - offsets[sl]]))[0]
+        p = behind[:2] + rng.normal(scale=0.05, size=2)
+        v = tangent[0] * 500 + rng.normal(scale=5, size=2)
+        foot = path.nearest(np.array([p[0], p[1], 0.0]), int(sl), gl - offsets[sl])
+        u = c.control(p, v, reference, tangent, seg, s, path, foot)
+        # The oracle's stage points, found independently.
+        foot_g = offsets[foot.segment] + foot.s
+        gc = (g - (g[0] - foot_g)).clip(0, offsets[-1])
+        segc = np.searchsorted(offsets[1:], gc, side="left").clip(0, 1).astype(np.int32)
+        rc = path.points(segc, gc - offsets[segc])[:, :2]
+        tc = path.tangents(segc, gc - offsets[segc])[:, :2]
+        A_seq, w_seq, C_seq, d_seq = rhc_numpy.rhc_problem(A, B, Kp, reference, tc, rc)
+        dense = rhc_numpy.rhc_input_dense(A_seq, B, w_seq, C_seq, d_seq, 500.0, 2000.0, 0.3, stacked_state(p, v))
+        assert close(u, dense, 1e-8), (start, u, dense)
+        # The estimate at step k is the normal part of the foot point minus the position (all of
+        # it inside the path, where the foot point's offset is normal anyway).
+        C0, d0 = rhc_numpy.contour_output(tc[0], rc[0])
+        np.testing.assert_allclose(c.last_estimate, C0 @ stacked_state(p, v) + d0, atol=1e-12)
+        if gl > 0:
+            np.testing.assert_allclose(c.last_estimate, np.asarray(foot.point)[:2] - p, atol=1e-9)
+
+
+def test_controller_options_are_validated():
+    with pytest.raises(ValueError, match="horizon"):
+        _core.RhcController(horizon=0)
+    with pytest.raises(ValueError, match="weight r must be a positive"):
+        _core.RhcController(r=0.0)
+    with pytest.raises(ValueError, match="estimator"):
+        _core.RhcController(estimator="nearest")
+    with pytest.raises(ValueError, match="at least 2"):
+        _core.RhcController(horizon=1, integral=1e6)
+    c = _core.RhcController(r_axis=[1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="per-axis"):
+        c.reset(Machine.preset("paper-xy").to_core())
+    c = _core.RhcController(horizon=5)
+    c.reset(Machine.preset("paper-xy").to_core())
+    with pytest.raises(ValueError, match="rows"):
+        c.control(np.zeros(2), np.zeros(2), np.zeros((5, 2)), np.zeros((5, 2)))
+
+
+def test_controller_names_and_specs():
+    assert CONTROLLERS == ("p", "pff", "ccc", "rhc")
+    machine = Machine.preset("paper-xy")
+    names = {name: make_controller(ControllerSpec(name), machine).name for name in CONTROLLERS}
+    assert names == {n: n for n in CONTROLLERS}
+    c = make_controller(ControllerSpec("rhc", "reference", horizon=7, q=5.0, s=6.0, r=0.5, integral=3.0), machine)
+    assert (c.horizon, c.q, c.s, c.r, c.integral, c.estimator) == (7, 5.0, 6.0, 0.5, 3.0, "reference")
+    d = make_controller(ControllerSpec("rhc"), machine)
+    assert (d.horizon, d.q, d.s, d.r, d.estimator) == (DEFAULT_HORIZON, DEFAULT_Q, DEFAULT_S, DEFAULT_R, "foot")
+    # The C++ defaults (for embedders) are the same tuning.
+    e = _core.RhcController()
+    assert (e.horizon, e.q, e.s, e.r, e.integral, e.estimator) == (d.horizon, d.q, d.s, d.r, 0.0, "foot")
+
+
+# ---------------------------------------------------------------------------------------
+# Stability of the default tuning
+
+
+@pytest.mark.parametrize("preset", Machine.preset_names())
+def test_default_tuning_is_stable_on_every_preset(preset):
+    from contourlab.tuning import spectral_radius
+
+    m = Machine.preset(preset)
+    assert spectral_radius(m, DEFAULT_HORIZON, DEFAULT_Q, DEFAULT_S, DEFAULT_R) < 0.97
+    assert spectral_radius(m, DEFAULT_HORIZON, DEFAULT_Q, DEFAULT_S, DEFAULT_R, integral=DEFAULT_INTEGRAL) < 0.97
+    # Margin: twice the contour weight is still stable everywhere.
+    assert spectral_radius(m, DEFAULT_HORIZON, 2 * DEFAULT_Q, 2 * DEFAULT_S, DEFAULT_R) < 0.99
+
+
+# ---------------------------------------------------------------------------------------
+# Whole runs
+
+planner = pytest.importorskip("contourlab.planner")
+
+
+def line_program(angle_deg=30.0, length=200.0, feed=500.0):
+    end = length * np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg)), 0.0])
+    z = np.zeros(3)
+    return Program.from_columns(filename="line", motion=[RAPID, DWELL, LINE], start=[z, z, z], end=[z, z, end],
+                                feed=[np.nan, np.nan, feed], dwell=[0.0, 0.5, 0.0])
+
+
+def circle_program(radius=50.0, feed=500.0):
+    s = np.array([radius, 0.0, 0.0])
+    z = np.zeros(3)
+    return Program.from_columns(filename="circle", motion=[RAPID, DWELL, ARC_CCW], start=[z, s, s], end=[s, s, s],
+                                center=[z, z, z], feed=[np.nan, np.nan, feed], dwell=[0.0, 0.5, 0.0])
+
+
+def run(program, machine, spec):
+    from contourlab.simulate import simulate
+
+    if isinstance(machine, str):
+        machine = Machine.preset(machine)
+    return simulate(planner.plan(program, machine), spec)
+
+
+def steady(r):
+    return r.metrics.contour_error_max_steady_mm
+
+
+def test_integral_action_removes_the_steady_contour_error_under_a_constant_load():
+    # A constant 0.3 V load on Y from the start: the P loop alone leaves a steady contour
+    # error of about 0.3 V / Kp cos(30 deg); the RHC shrinks it, integral action removes it.
+    machine = Machine.preset("paper-xy").replace_axis("Y", load_step=0.3, load_step_time=0.0)
+    p = steady(run(line_program(), machine, ControllerSpec("p")))
+    plain = steady(run(line_program(), machine, ControllerSpec("rhc", "foot")))
+    integral = steady(run(line_program(), machine, ControllerSpec("rhc", "foot", integral=DEFAULT_INTEGRAL)))
+    assert p > 0.3
+    assert plain > 1e-4          # the balance of error against effort leaves an offset
+    assert integral < 1e-6       # the integrator drives it out
+    assert integral < plain / 100
+
+
+def test_pff_removes_the_ramp_following_error():
+    r_p = run(line_program(), "paper-xy", ControllerSpec("p"))
+    r_ff = run(line_program(), "paper-xy", ControllerSpec("pff"))
+    moving = (r_p.t > 0.7) & (r_p.t < 0.85)  # the second half of the line, at full feed
+    follow_p = np.linalg.norm(r_p.tracking_error[moving], axis=1).max()
+    follow_ff = np.linalg.norm(r_ff.tracking_error[moving], axis=1).max()
+    assert follow_p == pytest.approx(500.0 / (0.5 * 75.0), rel=1e-3)  # v / (Kp kv), 13.3 mm
+    assert follow_ff < 1e-3
+
+
+def test_ccc_reduces_contour_error_against_p_on_the_mismatched_line():
+    p = steady(run(line_program(), "paper-xy-mismatch", ControllerSpec("p")))
+    ccc = steady(run(line_program(), "paper-xy-mismatch", ControllerSpec("ccc")))
+    assert p > 1.0
+    assert ccc < p / 10
+
+
+def test_spectral_radius_predicts_divergence_in_simulation():
+    """Q/R = 1e4 is unstable on the mismatched preset by the analysis, and the run diverges."""
+    from contourlab.errors import DivergenceError
+    from contourlab.tuning import spectral_radius
+
+    m = Machine.preset("paper-xy-mismatch")
+    assert spectral_radius(m, 20, 1e4, 1e4, 1.0) > 1.05
+    with pytest.raises(DivergenceError, match="diverged"):
+        run(line_program(), m, ControllerSpec("rhc", "foot", q=1e4, s=1e4, r=1.0))
+
+
+@pytest.mark.parametrize("preset", ["mill-xyz", "paper-xy-realistic"])
+def test_default_rhc_runs_stably_and_beats_p_on_other_presets(preset):
+    machine = Machine.preset(preset)
+    for program in (line_program(angle_deg=-60.0, feed=300.0), circle_program(radius=20.0, feed=300.0)):
+        p = steady(run(program, machine, ControllerSpec("p")))
+        for spec in (ControllerSpec("rhc", "foot"), ControllerSpec("rhc", "foot", integral=DEFAULT_INTEGRAL)):
+            r = run(program, machine, spec)
+            assert r.metrics.command_max_v < 50
+            assert steady(r) < max(p / 5, 1e-9)  # matched axes: a line has no contour error
+
+
+def test_divergence_exits_1_with_one_line_and_writes_no_json(tmp_path, capsys):
+    pytest.importorskip("contourlab.gcode")
+    from pathlib import Path
+
+    from contourlab.cli import main
+
+    program = Path(__file__).resolve().parents[1] / "gcode" / "paper" / "line.nc"
+    if not program.exists():
+        pytest.skip("gcode/paper/line.nc is not there yet")
+    out = tmp_path / "metrics.json"
+    code = main(["run", str(program), "--machine", "paper-xy-mismatch", "--controller", "rhc", "--r", "1e-4",
+                 "--json", str(out)])
+    captured = capsys.readouterr()
+    assert code == 1
+    lines = [ln for ln in captured.err.splitlines() if ln.strip()]
+    assert len(lines) == 1, captured.err
+    msg = lines[0]
+    assert "diverged" in msg and "t = " in msg
+    assert "--r" in msg and "--horizon" in msg
+    assert not out.exists()
+    # The same program with the defaults runs and writes its metrics.
+    assert main(["run", str(program), "--machine", "paper-xy-mismatch", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["controller"] == "rhc" and data["estimator"] == "foot"
+
+
+def test_helix_example_on_the_three_axis_mill():
+    """gcode/helix.nc: three axes, corners, a multi-turn helical arc, acceleration-limited feed."""
+    pytest.importorskip("contourlab.gcode")
+    from pathlib import Path
+
+    from contourlab.gcode import parse_file
+
+    program = parse_file(Path(__file__).resolve().parents[1] / "gcode" / "helix.nc")
+    machine = Machine.preset("mill-xyz")
+    p = run(program, machine, ControllerSpec("p"))
+    rhc = run(program, machine, ControllerSpec("rhc", "foot"))
+    assert steady(rhc) < steady(p) / 10
+    assert rhc.metrics.contour_error_max_mm < p.metrics.contour_error_max_mm / 10
