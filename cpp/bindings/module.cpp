@@ -209,7 +209,10 @@ PYBIND11_MODULE(_core, m) {
             },
             py::arg("segment"), py::arg("s"), "Unit tangents (n, 3) at arc lengths s within the given segments.")
         .def("nearest", &Path::nearest, py::arg("p"), py::arg("hint_segment") = 0, py::arg("hint_s") = 0.0,
-             py::arg("window_mm") = 2.0, "Nearest path point to p, searched locally around the hint.");
+             py::arg("window_mm") = 2.0, "Nearest path point to p, searched locally around the hint.")
+        .def("track", &Path::track, py::arg("p"), py::arg("previous"), py::arg("reference_segment"),
+             py::arg("reference_arc"), py::arg("window_mm") = 2.0,
+             "Foot point of a moving point: nearest() from the previous foot, re-seeded from the reference.");
 
     py::class_<Controller, std::shared_ptr<Controller>>(m, "Controller", "A contouring controller.")
         .def_property_readonly("name", &Controller::name)

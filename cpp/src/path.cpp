@@ -214,4 +214,16 @@ void Path::locate(double arc_mm, int hint_segment, int& segment, double& s) cons
     s = std::clamp(arc_mm - cumulative_[static_cast<std::size_t>(i)], 0.0, seg.length);
 }
 
+FootPoint Path::track(const Vector3& p, const FootPoint& previous, int reference_segment, double reference_arc,
+                      double window_mm) const {
+    constexpr double kTieMm = 1e-9;
+    FootPoint foot = nearest(p, previous.segment, previous.s, window_mm);
+    if (reference_segment != foot.segment && !segments_.empty()) {
+        const FootPoint seeded = nearest(p, reference_segment, reference_arc, window_mm);
+        const bool later = seeded.segment > foot.segment || (seeded.segment == foot.segment && seeded.s > foot.s);
+        if (seeded.distance < foot.distance || (later && seeded.distance <= foot.distance + kTieMm)) foot = seeded;
+    }
+    return foot;
+}
+
 }  // namespace contourlab

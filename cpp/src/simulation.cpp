@@ -87,9 +87,9 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         // True contour error of where the axes really are.
         double contour = std::numeric_limits<double>::quiet_NaN();
         if (path_) {
-            true_foot_ = path_->nearest(embed(position_), true_foot_.segment, true_foot_.s);
+            true_foot_ = path_->track(embed(position_), true_foot_, segment[k], arc[k]);
             contour = true_foot_.distance;
-            if (want_foot) measured_foot_ = path_->nearest(embed(measured_position_), measured_foot_.segment, measured_foot_.s);
+            if (want_foot) measured_foot_ = path_->track(embed(measured_position_), measured_foot_, segment[k], arc[k]);
         }
         // Controller, then the P loops.
         ctx.k = steps_;

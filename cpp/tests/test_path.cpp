@@ -101,3 +101,26 @@ TEST_CASE("arc construction rejects a zero radius") {
     CHECK_THROWS(Segment::make_arc(Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(0, 0, 0), 2, false, 0));
     CHECK_THROWS(Segment::make_arc(Vector3(1, 0, 0), Vector3(1, 0, 0), Vector3(0, 0, 0), 3, false, 0));
 }
+
+TEST_CASE("tracking the foot point across a path that doubles back") {
+    // Out along X, back along the same line, then a full circle: the tool on the way back is as
+    // near the outward pass as the return pass.
+    const Path path({Segment::make_line(Vector3(0, 0, 0), Vector3(30, 0, 0)),
+                     Segment::make_line(Vector3(30, 0, 0), Vector3(20, 0, 0)),
+                     Segment::make_arc(Vector3(20, 0, 0), Vector3(20, 0, 0), Vector3(0, 0, 0), 2, false, 0)});
+    FootPoint foot;
+    foot.segment = 0;
+    // Follow a point moving with the reference, 1 mm behind it, down to the arc.
+    for (int k = 0; k <= 400; ++k) {
+        const double s = 0.1 * k;  // reference arc length from the start, mm
+        const int seg = s < 30 ? 0 : (s < 40 ? 1 : 2);
+        const double arc = seg == 0 ? s : (seg == 1 ? s - 30 : s - 40);
+        const double behind = std::max(0.0, s - 1.0);
+        const int tseg = behind < 30 ? 0 : (behind < 40 ? 1 : 2);
+        const double tarc = tseg == 0 ? behind : (tseg == 1 ? behind - 30 : behind - 40);
+        const Vector3 tool = path.point(tseg, tarc) + Vector3(0, 0, 0.01);
+        foot = path.track(tool, foot, seg, arc);
+        CHECK_NEAR(foot.distance, 0.01, 1e-9);
+        if (behind > 41) CHECK(foot.segment == 2);
+    }
+}

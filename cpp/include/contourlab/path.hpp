@@ -81,6 +81,14 @@ public:
     /// stays under the best distance found plus window_mm.
     FootPoint nearest(const Vector3& p, int hint_segment, double hint_s, double window_mm = 2.0) const;
 
+    /// Follow a moving point's foot point from one control step to the next: nearest() from
+    /// the previous foot point, and again from where the reference is (reference_segment,
+    /// reference_arc) when that is another segment. Where the path doubles back over itself
+    /// the first search alone would keep the foot on the earlier pass; the reference's seed
+    /// wins when it is closer, or as close (within 1e-9 mm) and later along the path.
+    FootPoint track(const Vector3& p, const FootPoint& previous, int reference_segment, double reference_arc,
+                    double window_mm = 2.0) const;
+
     /// The segment and arc length within it (mm) of the point at arc length arc_mm from the
     /// path start (clamped to [0, length()]), searched by walking from hint_segment. Where
     /// zero-length segments (dwells, stops) share that arc length, a segment with length wins,
