@@ -75,6 +75,8 @@ if(CONTOURLAB_BUILD_PYTHON)
   pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/controllers.cpp)
   target_link_libraries(_core PRIVATE contourlab::core)
   install(TARGETS _core DESTINATION contourlab)
+  # The paper's programs travel with the wheel, so `contourlab paper` runs from any install.
+  install(FILES gcode/paper/line.nc gcode/paper/circle.nc DESTINATION contourlab/programs/paper)
 endif()
 
 if(CONTOURLAB_BUILD_TESTS)

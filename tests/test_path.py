@@ -70,3 +70,9 @@ def test_bad_arc_is_a_core_error():
     prog = Program.from_columns(motion=[ARC_CCW], start=[[1, 0, 0]], end=[[0, 1, 0]], center=[[1, 0, 0]])
     with pytest.raises(_core.CoreError, match="block 0.*zero radius"):
         build_path(prog)
+
+
+def test_full_circle_moves_its_plane_axes():
+    prog = Program.from_columns(motion=[ARC_CCW], start=[[5, 0, 1]], end=[[5, 0, 1]], center=[[0, 0, 1]],
+                                normal_axis=[1])
+    assert prog.axes_used == "XZ"  # G18: the arc turns in Z-X, Y stands

@@ -320,7 +320,7 @@ def test_divergence_exits_1_with_one_line_and_writes_no_json(tmp_path, capsys):
     assert len(lines) == 1, captured.err
     msg = lines[0]
     assert "diverged" in msg and "t = " in msg
-    assert "--r" in msg and "--horizon" in msg
+    assert "--r" in msg and "--q" in msg  # what to change: more effort weight, less error weight
     assert not out.exists()
     # The same program with the defaults runs and writes its metrics.
     assert main(["run", str(program), "--machine", "paper-xy-mismatch", "--json", str(out)]) == 0

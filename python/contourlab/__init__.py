@@ -1,16 +1,51 @@
 """contourlab: a multi-axis contouring-control laboratory.
 
 G-code text -> :class:`Program` -> planned path -> samples -> simulation -> run -> metrics,
-recording and plots. The fixed-rate loop (plants, controllers, exact path geometry) is the
-C++ core in :mod:`contourlab._core`; everything that happens once per program is Python.
+recording and plots::
+
+    import contourlab as cl
+    program = cl.parse_file("gcode/paper/circle.nc")
+    planned = cl.plan(program, cl.Machine.preset("paper-xy-mismatch"))
+    run = cl.simulate(planned, cl.ControllerSpec("rhc", estimator="foot"))
+    run.metrics.contour_error_max_steady_mm   # mm
+
+The fixed-rate loop (plants, controllers, exact path geometry) is the C++ core in
+:mod:`contourlab._core`; everything that happens once per program is Python.
 """
 
-from ._core import CoreError, MAX_AXES, __version__
+from ._core import MAX_AXES, CoreError, __version__
+from .controllers import CONTROLLERS, ESTIMATORS, ControllerSpec
+from .errors import DivergenceError, GCodeError, OptionError, UserError
+from .gcode import parse_file, parse_gcode
+from .geometry import build_path
+from .machine import Axis, Machine, MachineError
+from .metrics import Metrics
+from .planner import PlannedPath, Samples, plan
 from .program import Program
+from .simulate import Run, simulate
 
 __all__ = [
-    "CoreError",
+    "CONTROLLERS",
+    "ESTIMATORS",
     "MAX_AXES",
+    "Axis",
+    "ControllerSpec",
+    "CoreError",
+    "DivergenceError",
+    "GCodeError",
+    "Machine",
+    "MachineError",
+    "Metrics",
+    "OptionError",
+    "PlannedPath",
     "Program",
+    "Run",
+    "Samples",
+    "UserError",
     "__version__",
+    "build_path",
+    "parse_file",
+    "parse_gcode",
+    "plan",
+    "simulate",
 ]

@@ -45,46 +45,21 @@ REALISTIC_SPECS = SPECS + (ControllerSpec("rhc", "foot", integral=DEFAULT_INTEGR
 SWEEP_WEIGHTS = (1.0, 10.0, 100.0, 1000.0, 2000.0)
 SWEEP_MACHINE = "paper-xy"
 
-# The programs' text, used when the package runs without the repository's gcode/ folder
-# beside it (an installed wheel); identical to gcode/paper/*.nc.
-_FALLBACK = {
-    "line": """%
-(contourlab: the paper's straight-line experiment)
-(a 200 mm line at 30 degrees to X, at 30 m/min; run it on paper-xy and paper-xy-mismatch)
-G21 G90 G17 G94
-G0 X0 Y0
-G4 P0.5            (settle at the start point)
-G1 X173.205080757 Y100 F30000
-M2
-%
-""",
-    "circle": """%
-(contourlab: the paper's circle experiment)
-(a full circle of radius 50 mm about the origin, counter-clockwise, at 30 m/min)
-G21 G90 G17 G94
-G0 X50 Y0
-G4 P0.5            (settle at the start point)
-G3 X50 Y0 I-50 J0 F30000
-M2
-%
-""",
-}
-
-
-def program_file(name: str) -> Path | None:
-    """``gcode/paper/<name>.nc`` of the source tree this package sits in, if it is there."""
-    candidate = Path(__file__).resolve().parents[2] / "gcode" / "paper" / f"{name}.nc"
-    return candidate if candidate.is_file() else None
+def program_file(name: str) -> Path:
+    """The paper program ``line`` or ``circle``: ``gcode/paper/<name>.nc`` of the source tree
+    this package sits in, else the copy a wheel installs beside the package."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here.parents[1] / "gcode" / "paper" / f"{name}.nc", here / "programs" / "paper" / f"{name}.nc"):
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"paper program {name}.nc is not installed")
 
 
 def load_program(name: str):
     """The paper program ``line`` or ``circle``, parsed (the axes start at rest at 0, 0)."""
-    from .gcode import parse_file, parse_gcode
+    from .gcode import parse_file
 
-    path = program_file(name)
-    if path is not None:
-        return parse_file(path, start=(0.0, 0.0, 0.0))
-    return parse_gcode(_FALLBACK[name], filename=f"paper/{name}.nc", start=(0.0, 0.0, 0.0))
+    return parse_file(program_file(name), start=(0.0, 0.0, 0.0))
 
 
 @dataclass

@@ -63,7 +63,8 @@ class Program:
         One message per kind of word that was accepted but does not affect
         the simulation.
     axes_used : str
-        The axis letters that some block moves, in X, Y, Z order.
+        The axis letters that some block moves, in X, Y, Z order (an arc moves both axes of
+        its plane).
     """
 
     motion: np.ndarray
@@ -118,8 +119,12 @@ class Program:
             else:
                 arr = np.full(shape, fill, dtype=dtype)
             arrays[name] = arr
-        moved = np.abs(arrays["end"] - arrays["start"]).max(axis=0) if n else np.zeros(3)
-        axes_used = "".join(a for a, m in zip(AXIS_NAMES, moved) if m > 0)
+        moved = np.abs(arrays["end"] - arrays["start"]).max(axis=0) > 0 if n else np.zeros(3, bool)
+        # An arc moves both axes of its plane even when it ends where it started (full turns).
+        arcs = np.isin(arrays["motion"], (ARC_CW, ARC_CCW))
+        for normal in np.unique(arrays["normal_axis"][arcs]):
+            moved |= np.arange(3) != normal
+        axes_used = "".join(a for a, m in zip(AXIS_NAMES, moved) if m)
         return cls(filename=filename, warnings=list(warnings or []), axes_used=axes_used, **arrays)
 
     @property

@@ -69,52 +69,15 @@ class Run:
         return self.reference - self.position
 
 
-def _windows(samples, horizon: int, chunk: int):
-    """Yield (rows, n): n steps to run and their sample rows plus `horizon` look-ahead rows.
+def settle_time(machine) -> float:
+    """How long a run goes on after the program's last sample, s.
 
-    Past the program's end the reference holds its last value with a zero tangent (the
-    machine stands).
+    The axes lag their commands (by v/(Kp kv) on a ramp), so when the reference stops the
+    machine has not finished the path. Eight time constants 1/(Kp kv) of the slowest P loop
+    bring that lag down by e^-8 (13 mm becomes 4 um at the paper's gains).
     """
-    pending = None
-    exhausted = False
-    it = iter(samples)
-    while True:
-        while not exhausted and (pending is None or len(pending["t"]) < chunk + horizon):
-            try:
-                s = next(it)
-            except StopIteration:
-                exhausted = True
-                break
-            cols = {
-                "t": s.t,
-                "reference": s.reference,
-                "tangent": s.tangent,
-                "segment": np.asarray(s.segment, dtype=np.int32),
-                "arc": s.arc,
-                "feed": s.feed,
-            }
-            pending = cols if pending is None else {k: np.concatenate([pending[k], v]) for k, v in cols.items()}
-        if pending is None or len(pending["t"]) == 0:
-            return
-        available = len(pending["t"])
-        n = min(chunk, available - horizon) if not exhausted else min(chunk, available)
-        if n <= 0:  # only possible when exhausted is False; loop again to read more
-            continue
-        need = n + horizon
-        if need > available:
-            pad = need - available
-            rows = {
-                "reference": np.vstack([pending["reference"], np.repeat(pending["reference"][-1:], pad, axis=0)]),
-                "tangent": np.vstack([pending["tangent"], np.zeros((pad, pending["tangent"].shape[1]))]),
-                "segment": np.concatenate([pending["segment"], np.repeat(pending["segment"][-1:], pad)]),
-                "arc": np.concatenate([pending["arc"], np.repeat(pending["arc"][-1:], pad)]),
-            }
-        else:
-            rows = {k: pending[k][:need] for k in ("reference", "tangent", "segment", "arc")}
-        rows["t"] = pending["t"][:n]
-        rows["feed"] = pending["feed"][:n]
-        yield rows, n
-        pending = {k: v[n:] for k, v in pending.items()}
+    gains = [a.kp * a.kv for a in machine.axes if a.kp > 0]
+    return 8.0 / min(gains) if gains else 0.0
 
 
 def simulate(
@@ -125,6 +88,7 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     on_chunk: Callable[[dict], None] | None = None,
     chunk_steps: int = CHUNK_STEPS,
+    settle_s: float | None = None,
 ) -> Run:
     """Simulate a planned program under a controller.
 
@@ -146,6 +110,9 @@ def simulate(
         was simulated.
     chunk_steps : int
         Steps per call into the core.
+    settle_s : float, optional
+        Time the run goes on after the program's last sample, the reference holding the end
+        point, so lagging axes finish the path, s (default :func:`settle_time`).
 
     Returns
     -------
@@ -167,7 +134,10 @@ def simulate(
     initial = np.array([start[c] if c >= 0 else 0.0 for c in coords], dtype=float)
     sim.reset(initial, 0, 0.0)
     horizon = sim.horizon
-    total = int(planned.n_steps)
+    program_steps = int(planned.n_steps)
+    if settle_s is None:
+        settle_s = settle_time(machine) if program_steps else 0.0
+    total = program_steps + int(round(settle_s / machine.ts))
     q = machine.q
 
     t_all = np.empty(total)
@@ -185,26 +155,32 @@ def simulate(
     if len(program):
         is_feed_motion[: len(program)] = np.isin(program.motion, (LINE, ARC_CW, ARC_CCW))
 
-    wall0 = time.perf_counter()
+    wall = 0.0  # simulation and sampling only: recorders' time in on_chunk is theirs
     done = 0
-    for rows, n in _windows(planned.samples(chunk_steps), horizon, chunk_steps):
-        status, position, velocity, command, contour = sim.run(
-            rows["reference"], rows["tangent"], rows["segment"], rows["arc"], n
-        )
+    while done < total:
+        tick = time.perf_counter()
+        n = min(chunk_steps, total - done)
+        # n steps plus the controller's look-ahead; past the program's end the samples hold
+        # the final position with a zero tangent.
+        rows = planned.sample_range(done, done + n + horizon)
+        segment = np.asarray(rows.segment, dtype=np.int32)
+        status, position, velocity, command, contour = sim.run(rows.reference, rows.tangent, segment, rows.arc, n)
         if status.diverged:
             raise DivergenceError(
                 f"run diverged at t = {status.time_s:.4f} s (step {status.step}) under {spec.label}: "
                 f"{status.reason}; the controller is unstable on machine {machine.name!r}: "
-                "increase --r (more control-effort weight) or shorten --horizon",
+                "increase --r (more control-effort weight) or lower --q/--s",
                 time_s=status.time_s,
                 step=status.step,
             )
         sl = slice(done, done + n)
-        t_all[sl] = rows["t"]
+        t_all[sl] = rows.t[:n]
         ce_all[sl] = contour
-        seg = rows["segment"][:n]
+        seg = segment[:n]
         feed_move[sl] = is_feed_motion[seg]
-        ref = rows["reference"][:n]
+        if done + n > program_steps:  # the settling tail is no feed move
+            feed_move[max(done, program_steps) : done + n] = False
+        ref = rows.reference[:n]
         err = np.sqrt(((ref - position) ** 2).sum(axis=1))
         tracking_max = max(tracking_max, float(err.max()) if n else 0.0)
         command_max = max(command_max, float(np.abs(command).max()) if n else 0.0)
@@ -213,15 +189,15 @@ def simulate(
             kept["position"][sl] = position
             kept["velocity"][sl] = velocity
             kept["command"][sl] = command
-            kept["feed"][sl] = rows["feed"]
+            kept["feed"][sl] = rows.feed[:n]
             kept["segment"][sl] = seg
+        wall += time.perf_counter() - tick
         if on_chunk:
-            on_chunk({"step0": done, "t": rows["t"], "reference": ref, "position": position, "velocity": velocity,
-                      "command": command, "contour_error": contour, "feed": rows["feed"], "segment": seg})
+            on_chunk({"step0": done, "t": rows.t[:n], "reference": ref, "position": position, "velocity": velocity,
+                      "command": command, "contour_error": contour, "feed": rows.feed[:n], "segment": seg})
         done += n
         if progress:
             progress(done, total)
-    wall = time.perf_counter() - wall0
 
     ce_max, ce_rms, ce_steady = contour_statistics(ce_all[:done], feed_move[:done])
     metrics = Metrics(
