@@ -40,6 +40,8 @@ def test_install_and_build_example(tmp_path):
     exe = example / "paper_circle"
     out = run(exe)
     errors = dict(re.findall(r"^(\S+)\s+max contour error \(second half\) ([0-9.]+) mm", out, re.M))
-    assert "p" in errors, out
-    # P control on the paper circle: about 1.6 mm of radial error (see tests/test_loop.py).
+    assert set(errors) == {"p", "rhc"}, out
+    # P control on the paper circle: about 1.6 mm of radial error (see tests/test_loop.py);
+    # the contouring controller removes nearly all of it.
     assert 1.4 < float(errors["p"]) < 1.8
+    assert float(errors["rhc"]) < float(errors["p"]) / 100

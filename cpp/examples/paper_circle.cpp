@@ -1,5 +1,6 @@
 // Embedding example: the paper's circle (R = 50 mm at 30 m/min) on the paper's X-Y table,
-// simulated with independent P control, printing the maximum contour error in steady state.
+// simulated with independent P control and with the receding-horizon LQ contouring
+// controller on top of the same P loops, printing the steady maximum contour error of each.
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -25,14 +26,17 @@ int main() {
     auto path = std::make_shared<cl::Path>(std::vector<cl::Segment>{
         cl::Segment::make_arc({radius, 0, 0}, {radius, 0, 0}, {0, 0, 0}, 2, false, 0)});
 
-    // Axis commands sampled at Ts: full feed from the first sample, as in the paper.
-    const long n = static_cast<long>(std::lround(path->length() / speed / machine.ts));
+    // Axis commands sampled at Ts: full feed from the first sample, as in the paper. The
+    // controller looks rhc.horizon samples ahead; past the end the reference holds still.
+    const long steps = static_cast<long>(std::lround(path->length() / speed / machine.ts));
+    const long n = steps + cl::RhcSettings{}.horizon;
     cl::RowMatrix reference(n, 2), tangent(n, 2);
     Eigen::VectorXi segment = Eigen::VectorXi::Zero(n);
     Eigen::VectorXd arc(n);
     for (long k = 0; k < n; ++k) {
         arc[k] = std::min(speed * machine.ts * k, path->length());
-        const cl::Vector3 p = path->point(0, arc[k]), t = path->tangent(0, arc[k]);
+        const cl::Vector3 p = path->point(0, arc[k]);
+        const cl::Vector3 t = k < steps ? path->tangent(0, arc[k]) : cl::Vector3::Zero();
         reference.row(k) << p.x(), p.y();
         tangent.row(k) << t.x(), t.y();
     }
@@ -41,7 +45,9 @@ int main() {
         const char* label;
         std::shared_ptr<cl::Controller> controller;
     };
-    const Entry entries[] = {{"p", std::make_shared<cl::PController>()}};
+    cl::RhcSettings rhc;  // the project's defaults: N = 20, Q = S = 1000 1/mm^2, R = 1 1/V^2, foot estimator
+    const Entry entries[] = {{"p", std::make_shared<cl::PController>()},
+                             {"rhc", std::make_shared<cl::RhcController>(rhc)}};
     for (const Entry& e : entries) {
         cl::Simulation sim(machine, path, e.controller);
         cl::AxisVector start(2);
@@ -50,7 +56,7 @@ int main() {
         std::vector<double> contour(static_cast<std::size_t>(n));
         cl::SimulationOutput out;
         out.contour_error = contour.data();
-        const long run = n - sim.horizon();
+        const long run = steps;
         const cl::SimulationStatus status = sim.run(reference, tangent, segment, arc, run, out);
         if (status.diverged) {
             std::fprintf(stderr, "%s diverged at %.3f s: %s\n", e.label, status.time_s, status.reason.c_str());
