@@ -24,7 +24,7 @@ PROGRAMS = Path(__file__).resolve().parent / "programs"
 S3 = math.sqrt(3.0)
 # Arc lengths come from the C++ core, which integrates arcs whose start and end radii differ
 # (even by rounding) with 8-point Gauss-Legendre; 1e-7 relative holds for its quadrature.
-ARC_REL = 1e-7
+ARC_REL = 1e-12
 
 
 def lengths(program):
@@ -569,9 +569,14 @@ def test_errors_pickle_round_trip():
 # ----------------------------------------------------- the fast path agrees with the full one
 
 
-def _slow(text: str) -> str:
-    # A comment on every line forces the exact lexer and the general path.
+def _commented(text: str) -> str:
+    # A comment on every line: the general path (comments removed, then plain words).
     return "\n".join(line + " (x)" if line.strip() and line.strip() != "%" else line for line in text.split("\n"))
+
+
+def _slashed(text: str) -> str:
+    # A "/" in front of every line, parsed with block delete off: the exact lexer on every line.
+    return "\n".join("/" + line if line.strip() and line.strip() != "%" else line for line in text.split("\n"))
 
 
 def _assert_same(a, b):
@@ -586,10 +591,15 @@ def _assert_same(a, b):
     "G1 X1 F60\nG2 X3 I1 J0\nX5 I1\nG0 X0\nG93 G1 X1 F2\nG94 G1 X2 F60",
 ])
 def test_fast_and_general_paths_agree(text):
-    _assert_same(parse_gcode(text), parse_gcode(_slow(text)))
+    fast = parse_gcode(text)
+    _assert_same(fast, parse_gcode(_commented(text)))
+    _assert_same(fast, parse_gcode(_slashed(text), block_delete=False))
 
 
 def test_fast_and_general_paths_agree_on_the_test_programs():
     for path in sorted(PROGRAMS.glob("*.ngc")):
         text = path.read_text()
-        _assert_same(parse_gcode(text), parse_gcode(_slow(text)))
+        fast = parse_gcode(text)
+        _assert_same(fast, parse_gcode(_commented(text)))
+        if "/" not in text:  # the program's own block-deleted lines would run
+            _assert_same(fast, parse_gcode(_slashed(text), block_delete=False))

@@ -46,32 +46,28 @@ def test_bbox_of_lines_and_of_an_empty_program():
 
 
 def test_bbox_contains_dense_samples_and_is_tight():
+    # random helical and slightly spiral arcs (radius mismatch within LinuxCNC's tolerance) in
+    # all three planes, centre format
     rng = np.random.default_rng(7)
-    lines = ["G21 G90 G17 F100", "G0 X0 Y0 Z0"]
-    x = y = 0.0
-    for k in range(60):
+    planes = {"G17": (0, 1, "IJ"), "G18": (2, 0, "KI"), "G19": (1, 2, "JK")}
+    lines = ["G21 G90 F100", "G0 X0 Y0 Z0"]
+    pos = [0.0, 0.0, 0.0]
+    for _ in range(60):
+        plane = str(rng.choice(list(planes)))
+        a1, a2, letters = planes[plane]
         r = rng.uniform(0.5, 30)
-        a0 = math.atan2(-y, -x) if k == 0 else rng.uniform(0, 2 * math.pi)
-        cx, cy = x - r * math.cos(a0), y - r * math.sin(a0)
-        a1 = a0 + rng.uniform(-6, 6)
-        # small radius mismatch: the core makes a spiral
-        r1 = r * (1 + rng.uniform(-5e-4, 5e-4))
-        ex, ey = cx + r1 * math.cos(a1), cy + r1 * math.sin(a1)
-        g = "G2" if a1 < a0 else "G3"
-        lines.append(f"{rng.choice(['G17', 'G18', 'G19'])}")
-        plane = lines[-1]
-        if plane == "G17":
-            lines.append(f"{g} X{ex:.6f} Y{ey:.6f} Z{rng.uniform(-5, 5):.3f} I{cx - x:.6f} J{cy - y:.6f}")
-            x, y = float(f"{ex:.6f}"), float(f"{ey:.6f}")
-        else:
-            lines.append(f"G1 X{x:.6f} Y{y:.6f} Z0")
-            off = "I" if plane == "G18" else "J"
-            ax = "X" if plane == "G18" else "Y"
-            lines.append(f"{g} {ax}{(x if plane == 'G18' else y) + 2 * r:.6f} {off}{r:.6f} K0")
-            if plane == "G18":
-                x += 2 * float(f"{r:.6f}")
-            else:
-                y += 2 * float(f"{r:.6f}")
+        a0 = rng.uniform(0, 2 * math.pi)
+        c1, c2 = pos[a1] - r * math.cos(a0), pos[a2] - r * math.sin(a0)
+        sweep = rng.uniform(-6, 6)
+        r_end = r * (1 + rng.uniform(-5e-4, 5e-4))
+        end = list(pos)
+        end[a1] = round(c1 + r_end * math.cos(a0 + sweep), 6)
+        end[a2] = round(c2 + r_end * math.sin(a0 + sweep), 6)
+        end[3 - a1 - a2] = round(pos[3 - a1 - a2] + rng.uniform(-5, 5), 3)
+        g = "G2" if sweep < 0 else "G3"
+        lines.append(f"{plane} {g} X{end[0]:.6f} Y{end[1]:.6f} Z{end[2]:.6f} "
+                     f"{letters[0]}{c1 - pos[a1]:.6f} {letters[1]}{c2 - pos[a2]:.6f}")
+        pos = end
     p = parse_gcode("\n".join(lines))
     path = build_path(p)
     lo, hi = path_bbox(p, path)
@@ -125,8 +121,7 @@ def test_check_counts_rapids_dwells_and_warnings(capsys, tmp_path, planner):
     assert data["bbox_mm"] == [[0, 0, 0], [30, 50, 0]]
     # at least the 2 s dwell, the 1 s feed at 10 mm/s and 50 mm of rapid at 500 mm/s
     assert data["cycle_time_s"] >= 2.0 + 1.0 + 0.1
-    kinds = [w.split()[0] for w in data["warnings"]]
-    assert kinds[:3] == ["M3", "S", "M5"] or sorted(kinds[:3]) == ["M3", "M5", "S"]
+    assert [w.split()[0] for w in data["warnings"]] == ["M3", "S", "M5"]
     assert all(f"warning: {w}" in stdout for w in data["warnings"])
 
 

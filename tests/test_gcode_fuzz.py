@@ -10,7 +10,9 @@ lexer, and agree with the independent reference interpreter of test_gcode_corpus
 from __future__ import annotations
 
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +26,7 @@ from contourlab.gcode import parse_gcode  # noqa: E402
 from contourlab.geometry import build_path  # noqa: E402
 from contourlab.program import ARC_CCW, ARC_CW, LINE, RAPID  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # also under --import-mode=importlib
 from test_gcode_corpus import reference_lengths  # noqa: E402
 
 FUZZ = settings(max_examples=1000, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
@@ -182,18 +185,23 @@ def test_long_lines_finish_quickly(text):
     check_outcome(text)
 
 
-def _slow(text: str) -> str:
+def _commented(text: str) -> str:
     return "\n".join(line + " ( )" if line.strip() and line.strip() != "%" else line for line in text.split("\n"))
+
+
+def _slashed(text: str) -> str:
+    return "\n".join("/" + line if line.strip() and line.strip() != "%" else line for line in text.split("\n"))
 
 
 @settings(max_examples=150, deadline=3000)
 @given(valid_program())
 def test_valid_programs_parse_and_match_the_reference(text):
     program = parse_gcode(text)
-    # the exact lexer and the general path give the same program
-    slow = parse_gcode(_slow(text))
-    for name in ("motion", "start", "end", "center", "normal_axis", "turns", "feed", "block_time", "dwell", "line"):
-        np.testing.assert_array_equal(getattr(program, name), getattr(slow, name), err_msg=name)
+    # the general path and the exact lexer give the same program as the fast path
+    for other in (parse_gcode(_commented(text)), parse_gcode(_slashed(text), block_delete=False)):
+        for name in ("motion", "start", "end", "center", "normal_axis", "turns", "feed", "block_time", "dwell",
+                     "line"):
+            np.testing.assert_array_equal(getattr(program, name), getattr(other, name), err_msg=name)
     # and an independent interpreter measures the same path
     lengths = np.asarray(build_path(program).lengths)
     feed = lengths[np.isin(program.motion, (LINE, ARC_CW, ARC_CCW))].sum()
@@ -202,3 +210,30 @@ def test_valid_programs_parse_and_match_the_reference(text):
     assert feed == pytest.approx(ref_feed, rel=1e-6, abs=1e-6)
     assert rapid == pytest.approx(ref_rapid, rel=1e-6, abs=1e-6)
     np.testing.assert_allclose(program.end_position, ref_end, atol=1e-9)
+
+
+def _outcome(text: str, **kw):
+    try:
+        return parse_gcode(text, **kw), None
+    except GCodeError as exc:
+        return None, exc
+
+
+@settings(max_examples=300, deadline=3000, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated())
+def test_mutated_programs_same_outcome_through_the_exact_lexer(text):
+    # "/" in front of each line with block delete off forces every line through the exact
+    # lexer; the fast and plain-word paths must agree with it on any input, valid or not.
+    if "/" in text:
+        return
+    slashed = "\n".join("/" + line if line.strip() and not line.strip().startswith("%") else line
+                        for line in text.split("\n"))
+    a, ea = _outcome(text)
+    b, eb = _outcome(slashed, block_delete=False)
+    assert (a is None) == (b is None), (ea, eb)
+    if a is None:
+        assert ea.line == eb.line, (str(ea), str(eb))
+    else:
+        for name in ("motion", "start", "end", "center", "normal_axis", "turns", "feed", "block_time", "dwell",
+                     "line"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

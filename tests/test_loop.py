@@ -83,3 +83,11 @@ def test_p_loop_radial_error_on_the_paper_circle():
     analytic = radius * (1 - 1 / math.sqrt(1 + (omega / gain) ** 2))
     assert measured == pytest.approx(analytic, rel=0.10)
     assert abs(measured - analytic) > 1e-3 * analytic  # the plant's extra lag is really there
+
+
+def test_absurdly_long_program_is_refused_before_allocating(tmp_path):
+    from contourlab.cli import main
+
+    prog = tmp_path / "dwell.nc"
+    prog.write_text("G21\nG4 P100000000\nM2\n")  # a dwell of 100 million seconds
+    assert main(["run", str(prog), "--controller", "p"]) == 2

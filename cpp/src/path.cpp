@@ -22,7 +22,7 @@ double arc_length(double radius, double radius_change, double sweep, double rise
     const double theta = std::abs(sweep);
     if (radius_change == 0.0) return std::hypot(radius * theta, rise);
     static const double x[4] = {0.1834346424956498, 0.5255324099163290, 0.7966664774136267, 0.9602898564975363};
-    static const double wt[4] = {0.3626837833783620, 0.3137066238593832, 0.2223810344533745, 0.1012285362903763};
+    static const double wt[4] = {0.3626837833783620, 0.3137066458778873, 0.2223810344533745, 0.1012285362903763};
     double total = 0;
     for (int i = 0; i < 4; ++i) {
         for (int sign = -1; sign <= 1; sign += 2) {

@@ -124,3 +124,17 @@ TEST_CASE("tracking the foot point across a path that doubles back") {
         if (behind > 41) CHECK(foot.segment == 2);
     }
 }
+
+TEST_CASE("spiral arc length equals the closed form") {
+    // Start radius 10, end radius 10.5 (a 5 % change, far beyond what validation lets through,
+    // so the quadrature is really exercised): r = r0 + dr f over a sweep theta, planar.
+    const Segment a = Segment::make_arc(Vector3(10, 0, 0), Vector3(-10.5, 0, 0), Vector3(0, 0, 0), 2, false, 0);
+    const double r0 = 10, dr = 0.5, theta = kPi;
+    auto primitive = [&](double u) {  // integral of sqrt(theta^2 u^2 + dr^2) du
+        const double root = std::sqrt(theta * theta * u * u + dr * dr);
+        return 0.5 * u * root + dr * dr / (2 * theta) * std::asinh(theta * u / dr);
+    };
+    const double exact = (primitive(r0 + dr) - primitive(r0)) / dr;
+    CHECK_NEAR(a.length, exact, 1e-12 * exact);
+    CHECK_NEAR((a.point(a.length) - Vector3(-10.5, 0, 0)).norm(), 0.0, 0.0);
+}

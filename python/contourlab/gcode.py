@@ -22,12 +22,15 @@ Deliberate leniencies: a program may end without M2/M30 or without its closing `
 (LinuxCNC refuses such a file; a simulator taking snippets should not); lines are not limited
 to LinuxCNC's 256 characters; a UTF-8 byte-order mark is skipped.
 
-Performance: each line is first tried against one compiled regex for plain words (letters,
-digits, signs, points, blanks); such lines are tokenised by ``findall`` and never build a
-per-word object. Anything else (comments, ``/``, ``%``, odd characters, numbers that need
-LinuxCNC's sign rules) goes through the exact, column-tracking lexer. Columns for semantic
-errors are recovered by re-lexing only the failing line. Blocks accumulate in ``array``
-buffers, one row of 7 doubles per block, and become numpy columns once at the end.
+Performance: the commonest CAM line (``[N..] [G0|G1] [X..] [Y..] [Z..] [F..]``, plain
+numbers) is matched by one compiled regex and executed directly whenever nothing about it is
+unusual; otherwise the line takes the general path, which redoes it from scratch. There,
+lines of plain words (letters, digits, signs, points, blanks) are tokenised by one
+``findall`` without any per-word object; anything else (comments, ``/``, ``%``, odd
+characters, numbers that need LinuxCNC's sign rules) goes through the exact, column-tracking
+lexer. Columns for semantic errors are recovered by re-lexing only the failing line. Blocks
+accumulate in ``array`` buffers, one row of 7 doubles per block, and become numpy columns
+once at the end.
 """
 
 from __future__ import annotations
@@ -158,7 +161,10 @@ _OFFSET = "IJK"
 # inner blanks. The value must start and end with a non-blank so that a line has exactly one
 # decomposition (no backtracking blow-up on a near-miss).
 _VALUE = r"[-+.0-9]++(?:[ \t]++[-+.0-9]++)*+"
-_PLAIN_LINE = re.compile(r"(?:[ \t]*[A-Za-z][ \t]*" + _VALUE + r")*[ \t]*")
+# \x01 stands for a removed comment: a separator between words, never inside one (LinuxCNC
+# rejects "X(c)1"). Lines that contain \x01 themselves never take this path.
+_PLAIN_LINE = re.compile(r"(?:[ \t\x01]*+[A-Za-z][ \t]*+" + _VALUE + r")*+[ \t\x01]*+")
+_SIMPLE_COMMENT = re.compile(r"\([^()]*\)|;.*")
 _PLAIN_WORD = re.compile(r"([A-Za-z])[ \t]*(" + _VALUE + r")")
 # The commonest CAM line, in its usual word order: [N..] [G0|G1] [X..] [Y..] [Z..] [F..]. It is
 # handled without tokenising when nothing about it is unusual. Possessive quantifiers: a line
@@ -522,6 +528,7 @@ def _parse_lines(lines, filename, start, block_delete) -> Program:
     fast_line = _FAST_LINE.fullmatch
     inf = math.inf
     plain_line = _PLAIN_LINE.fullmatch
+    strip_comments = _SIMPLE_COMMENT.sub
     findall = _PLAIN_WORD.findall
     g_cache = _G_CACHE
     m_cache = _M_CACHE
@@ -585,8 +592,15 @@ def _parse_lines(lines, filename, start, block_delete) -> Program:
             s = s.rstrip(_TRAILING_SPACE)
             if not s:
                 continue
-            if plain_line(s) is not None:
-                words = findall(s)
+            plain = s
+            if "(" in s or ";" in s:
+                plain = strip_comments("\x01", s)
+                if "(" in plain or ")" in plain:
+                    plain = "\x00"  # nested, unclosed or stray: the lexer reports it
+                elif plain.lstrip(" \t")[:1] == "\x01" and plain.lstrip(" \t\x01")[:1] in ("N", "n"):
+                    plain = "\x00"  # an N after a comment is not at the line start: the lexer says so
+            if "\x01" not in s and plain_line(plain) is not None:
+                words = findall(plain)
                 clean = False
             else:
                 kind, words, _ = _lex(s, block_delete)

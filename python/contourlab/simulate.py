@@ -14,9 +14,13 @@ import numpy as np
 
 from . import _core
 from .controllers import ControllerSpec, make_controller
-from .errors import DivergenceError
+from .errors import DivergenceError, OptionError
 from .metrics import Metrics, contour_statistics
 from .program import ARC_CCW, ARC_CW, LINE
+
+#: Longest run simulated, control steps: its per-step contour error and time columns stay
+#: in memory (17 bytes a step), so 50 M steps (about 14 h at 1 kHz) cost under 1 GB.
+MAX_STEPS = 50_000_000
 
 #: Steps simulated per call into the core: big enough to amortise the call, small enough
 #: that memory stays bounded and progress moves.
@@ -138,6 +142,13 @@ def simulate(
     if settle_s is None:
         settle_s = settle_time(machine) if program_steps else 0.0
     total = program_steps + int(round(settle_s / machine.ts))
+    if total > MAX_STEPS:
+        raise OptionError(
+            f"{program.filename or 'the program'} runs for {total * machine.ts:.6g} s of machine time "
+            f"({total} control steps); contourlab simulates at most {MAX_STEPS} steps "
+            f"({MAX_STEPS * machine.ts / 3600:.3g} h at Ts = {machine.ts * 1e3:g} ms): check the dwell times "
+            "and inverse-time feeds"
+        )
     q = machine.q
 
     t_all = np.empty(total)
