@@ -32,7 +32,7 @@ from contourlab.machine import Machine
 from contourlab.planner import plan
 from contourlab.program import ARC_CCW, ARC_CW, LINE, Program
 from contourlab.recording import Recording
-from contourlab.simulate import simulate
+from contourlab.simulation import simulate
 
 
 def synthetic_program(seconds: float, feed: float = 100.0) -> Program:

@@ -18,7 +18,7 @@ from contourlab.machine import Machine  # noqa: E402
 from contourlab.planner import plan  # noqa: E402
 from contourlab.plots import magnified_path, nice_magnification, plot_runs  # noqa: E402
 from contourlab.recording import controller_names  # noqa: E402
-from contourlab.simulate import simulate  # noqa: E402
+from contourlab.simulation import simulate  # noqa: E402
 from test_recording import read_rrd, scalars, small_program, verify  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -123,7 +123,7 @@ def test_compare_rejects_bad_controller_lists(short_program, capsys, controllers
 
 
 def test_missing_output_directory_fails_before_simulating(tmp_path, short_program, capsys, monkeypatch):
-    import contourlab.simulate as sim_module
+    import contourlab.simulation as sim_module
 
     def no_simulation(*a, **k):
         raise AssertionError("simulated although an output cannot be written")
@@ -137,7 +137,7 @@ def test_missing_output_directory_fails_before_simulating(tmp_path, short_progra
 def test_a_failed_run_writes_no_results_but_a_readable_recording(tmp_path, short_program, capsys, monkeypatch):
     """The second controller diverges: exit 1, one-line error, no --json/--npz/--plot, and the
     recording holds the first run and the failed run's steps up to the failure."""
-    import contourlab.simulate as sim_module
+    import contourlab.simulation as sim_module
 
     real = sim_module.simulate
 

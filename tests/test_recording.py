@@ -28,7 +28,7 @@ from contourlab.recording import (  # noqa: E402
     record_runs,
     sample_program_path,
 )
-from contourlab.simulate import simulate  # noqa: E402
+from contourlab.simulation import simulate  # noqa: E402
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 

@@ -239,7 +239,7 @@ def circle_program(radius=50.0, feed=500.0):
 
 
 def run(program, machine, spec):
-    from contourlab.simulate import simulate
+    from contourlab.simulation import simulate
 
     if isinstance(machine, str):
         machine = Machine.preset(machine)

@@ -22,7 +22,7 @@ from .machine import Axis, Machine, MachineError
 from .metrics import Metrics
 from .planner import PlannedPath, Samples, plan
 from .program import Program
-from .simulate import Run, simulate
+from .simulation import Run, simulate
 
 __all__ = [
     "CONTROLLERS",

@@ -70,7 +70,7 @@ class PaperRun:
     program: str
     machine: str
     spec: ControllerSpec
-    run: object  # contourlab.simulate.Run
+    run: object  # contourlab.simulation.Run
 
     @property
     def label(self) -> str:
@@ -124,7 +124,7 @@ def run_paper(*, realistic: bool = True, sweep: bool = True, keep: bool = True, 
     PaperResult
     """
     from .planner import plan
-    from .simulate import simulate
+    from .simulation import simulate
 
     result = PaperResult()
     programs = {name: load_program(name) for name in PROGRAMS}

@@ -469,7 +469,7 @@ class Recording:
         ----------
         spec : ControllerSpec or str
             The run's declared spec (added if not declared).
-        run : contourlab.simulate.Run
+        run : contourlab.simulation.Run
             Must have kept arrays (``keep=True``).
         """
         if run.position is None:

@@ -6,7 +6,8 @@ import argparse
 
 import numpy as np
 
-from ..controllers import CONTROLLERS, ESTIMATORS, ControllerSpec
+from ..controllers import (CONTROLLERS, DEFAULT_HORIZON, DEFAULT_INTEGRAL, DEFAULT_Q, DEFAULT_R, DEFAULT_S,
+                           ESTIMATORS, ControllerSpec)
 from ..errors import OptionError
 from ..machine import Machine
 
@@ -24,12 +25,17 @@ def add_tuning_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("contouring controller tuning")
     g.add_argument("--estimator", choices=ESTIMATORS, default=None,
                    help="rhc contour-error estimator: reference (the paper's) or foot (default)")
-    g.add_argument("--horizon", type=int, default=None, metavar="N", help="rhc horizon, control steps")
-    g.add_argument("--q", type=float, default=None, metavar="Q", help="rhc stage contour-error weight, 1/mm^2")
-    g.add_argument("--s", type=float, default=None, metavar="S", help="rhc terminal contour-error weight, 1/mm^2")
-    g.add_argument("--r", type=float, default=None, metavar="R", help="rhc control-effort weight, 1/V^2")
+    g.add_argument("--horizon", type=int, default=None, metavar="N",
+                   help=f"rhc horizon, control steps (default {DEFAULT_HORIZON})")
+    g.add_argument("--q", type=float, default=None, metavar="Q",
+                   help=f"rhc stage contour-error weight, 1/mm^2 (default {DEFAULT_Q:g})")
+    g.add_argument("--s", type=float, default=None, metavar="S",
+                   help=f"rhc terminal contour-error weight, 1/mm^2 (default {DEFAULT_S:g})")
+    g.add_argument("--r", type=float, default=None, metavar="R",
+                   help=f"rhc control-effort weight, 1/V^2 (default {DEFAULT_R:g}); raise it if a run diverges")
     g.add_argument("--integral", type=float, default=None, metavar="W",
-                   help="rhc integral-action weight on the integrated contour error (off by default)")
+                   help="rhc integral-action weight on the integrated contour error, 1/(mm^2 s^2) "
+                   f"(default off; {DEFAULT_INTEGRAL:g} is stable on every preset)")
 
 
 def parse_start(text: str | None) -> tuple[float, float, float]:

@@ -173,7 +173,7 @@ def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None):
     If the run fails (divergence, Ctrl-C), the command's own recording is closed here, so the
     file is complete with every step simulated; the exception propagates.
     """
-    from ..simulate import simulate
+    from ..simulation import simulate
 
     command = None
     if recording is None:
