@@ -127,6 +127,8 @@ def simulate(
     DivergenceError
         If the state or the command left the sane bound (|tracking error| > 1000 mm or not
         finite): the controller is unstable on this machine.
+    OptionError
+        If the run would exceed :data:`MAX_STEPS` control steps.
     """
     spec = spec or ControllerSpec()
     machine = planned.machine
