@@ -74,6 +74,10 @@ if(CONTOURLAB_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/controllers.cpp)
   target_link_libraries(_core PRIVATE contourlab::core)
+  # The flags the core was compiled with, for `contourlab bench` to report.
+  string(TOUPPER "${CMAKE_BUILD_TYPE}" _contourlab_build_type)
+  string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_contourlab_build_type}}" _contourlab_cxx_flags)
+  target_compile_definitions(_core PRIVATE CONTOURLAB_CXX_FLAGS="${_contourlab_cxx_flags}")
   install(TARGETS _core DESTINATION contourlab)
   # The paper's programs travel with the wheel, so `contourlab paper` runs from any install.
   install(FILES gcode/paper/line.nc gcode/paper/circle.nc DESTINATION contourlab/programs/paper)

@@ -4,9 +4,11 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "contourlab/contourlab.hpp"
 
@@ -115,9 +117,110 @@ py::array_t<double> to_numpy(const AxisVector& v) {
     return out;
 }
 
+const char* kTimeControlDoc = R"doc(Time a controller's step in C++, for the benchmarks.
+
+Runs ``compute()`` on K consecutive windows (window k: state row k, reference and tangent
+rows k .. k + horizon), ``repeats`` times over, with the GIL released; no Python in the timed
+loop. Without path information the ``foot`` estimator falls back to ``reference``.
+
+Parameters
+----------
+controller : Controller
+    Reset for a machine with q axes.
+position, velocity : (K, q) float
+    Measured axis positions (mm) and velocities (mm/s) of each step.
+reference, tangent : (rows, q) float
+    Axis commands (mm) and unit tangents, rows >= K + horizon.
+repeats : int
+    Timed passes over the K steps.
+
+Returns
+-------
+seconds : (repeats,) float
+    Mean wall time of one step in each pass, s.
+u : (K, q) float
+    The corrections of the last pass, V.)doc";
+
+py::tuple time_control(Controller& controller, const DoubleArray& position, const DoubleArray& velocity,
+                       const DoubleArray& reference, const DoubleArray& tangent, int repeats) {
+    if (position.ndim() != 2 || velocity.ndim() != 2 || reference.ndim() != 2 || tangent.ndim() != 2)
+        throw Error("time_control: position, velocity, reference and tangent must be 2-D");
+    const long steps = static_cast<long>(position.shape(0));
+    const int q = static_cast<int>(position.shape(1));
+    const long rows = static_cast<long>(reference.shape(0));
+    if (q < 1 || q > kMaxAxes || velocity.shape(0) != steps || velocity.shape(1) != q || reference.shape(1) != q ||
+        tangent.shape(0) != rows || tangent.shape(1) != q)
+        throw Error("time_control: inconsistent shapes (position and velocity (K, q), reference and tangent (rows, q))");
+    if (steps < 1 || rows < steps + controller.horizon())
+        throw Error("time_control: needs K >= 1 steps and K + horizon reference rows");
+    if (repeats < 1) throw Error("time_control: repeats must be >= 1");
+    std::vector<AxisVector> p(static_cast<std::size_t>(steps)), v(static_cast<std::size_t>(steps));
+    for (long k = 0; k < steps; ++k) {
+        p[static_cast<std::size_t>(k)] = Eigen::Map<const AxisVector>(position.data() + k * q, q);
+        v[static_cast<std::size_t>(k)] = Eigen::Map<const AxisVector>(velocity.data() + k * q, q);
+    }
+    py::array_t<double> seconds(repeats);
+    py::array_t<double> u_out({static_cast<py::ssize_t>(steps), static_cast<py::ssize_t>(q)});
+    double* sec = seconds.mutable_data();
+    double* uo = u_out.mutable_data();
+    const double* ref = reference.data();
+    const double* tan = tangent.data();
+    {
+        py::gil_scoped_release release;
+        AxisVector u = AxisVector::Zero(q);
+        ControlContext ctx;
+        ctx.rows = controller.horizon() + 1;
+        for (int rep = 0; rep < repeats; ++rep) {
+            const auto t0 = std::chrono::steady_clock::now();
+            for (long k = 0; k < steps; ++k) {
+                ctx.k = k;
+                ctx.position = &p[static_cast<std::size_t>(k)];
+                ctx.velocity = &v[static_cast<std::size_t>(k)];
+                ctx.reference = ref + k * q;
+                ctx.tangent = tan + k * q;
+                u.setZero();
+                controller.compute(ctx, u);
+                if (rep + 1 == repeats)
+                    for (int a = 0; a < q; ++a) uo[k * q + a] = u[a];
+            }
+            const auto t1 = std::chrono::steady_clock::now();
+            sec[rep] = std::chrono::duration<double>(t1 - t0).count() / static_cast<double>(steps);
+        }
+    }
+    return py::make_tuple(seconds, u_out);
+}
+
+// How this module was compiled, for benchmark reports.
+py::dict build_info() {
+    py::dict d;
+#if defined(__clang__)
+    d["compiler"] = std::string("clang ") + __clang_version__;
+#elif defined(__GNUC__)
+    d["compiler"] = std::string("gcc ") + __VERSION__;
+#elif defined(_MSC_VER)
+    d["compiler"] = std::string("msvc ") + std::to_string(_MSC_VER);
+#else
+    d["compiler"] = std::string("unknown");
+#endif
+#ifdef CONTOURLAB_CXX_FLAGS
+    d["flags"] = std::string(CONTOURLAB_CXX_FLAGS);
+#else
+    d["flags"] = std::string("");
+#endif
+    d["simd"] = std::string(Eigen::SimdInstructionSetsInUse());
+    d["eigen"] = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
+                 std::to_string(EIGEN_MINOR_VERSION);
+    return d;
+}
+
 }  // namespace
 
 void bind_controllers(py::module_& m) {
+    m.def("time_control", &time_control, py::arg("controller"), py::arg("position"), py::arg("velocity"),
+          py::arg("reference"), py::arg("tangent"), py::arg("repeats") = 5, kTimeControlDoc);
+    m.def("build_info", &build_info,
+          "How the core was compiled: dict of compiler, flags (the CMake build type's), simd (Eigen's\n"
+          "instruction sets in use) and eigen (version).");
     auto p = py::class_<PController, Controller, std::shared_ptr<PController>>(
         m, "PController", "Independent-axis P control (no correction).");
     p.def(py::init<>());

@@ -1,16 +1,11 @@
 #include "contourlab/contour_estimator.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "contourlab/error.hpp"
 
 namespace contourlab {
-
-namespace {
-// Below this norm a tangent carries no direction: the planner writes zeros for standing
-// samples and a degenerate projection would amplify rounding noise.
-constexpr double kTangentEpsilon = 1e-12;
-}  // namespace
 
 std::string to_string(ContourEstimator estimator) {
     return estimator == ContourEstimator::foot ? "foot" : "reference";
@@ -22,32 +17,30 @@ ContourEstimator parse_estimator(const std::string& text) {
     throw Error("contour-error estimator must be 'reference' or 'foot', got '" + text + "'");
 }
 
-void normalise_tangent(AxisVector& t) {
-    const double norm = t.norm();
-    if (norm > kTangentEpsilon && std::isfinite(norm))
-        t /= norm;
-    else
-        t.setZero();
-}
-
 void contour_estimate(const AxisVector& target, const AxisVector& position, const AxisVector& t, AxisVector& eps) {
     eps = target - position;
     eps -= t * t.dot(eps);
 }
 
 void path_point_in_axes(const Path& path, int segment, double s, const AxisCoordinates& coords, const double* fallback,
-                        AxisVector& point, AxisVector& tangent) {
-    const Segment& seg = path.segment(segment);
-    const Vector3 p = seg.point(s);
-    const Vector3 t = seg.tangent(s);
+                        AxisVector& point, AxisVector& tangent, Segment::AngleCache* cache) {
+    Vector3 p, t;
+    path.segment(segment).point_tangent(s, p, t, cache);
+    unsigned seen = 0;
+    bool renormalise = false;
     for (int a = 0; a < coords.size(); ++a) {
         const int c = coords[a];
         point[a] = c >= 0 ? p[c] : fallback[a];
         tangent[a] = c >= 0 ? t[c] : 0.0;
+        if (c >= 0) {
+            renormalise = renormalise || ((seen >> c) & 1u);  // a coordinate on two axes
+            seen |= 1u << c;
+        }
     }
-    // The path's tangent is unit in XYZ; it is renormalised in case the machine lacks an
-    // axis the segment moves along.
-    normalise_tangent(tangent);
+    // The path's tangent is unit in XYZ; it is renormalised when the machine lacks an axis
+    // the segment moves along (or drives one coordinate with two axes).
+    for (int c = 0; c < 3; ++c) renormalise = renormalise || (!((seen >> c) & 1u) && t[c] != 0.0);
+    if (renormalise) normalise_tangent(tangent);
 }
 
 void FootCarrier::start(const Path& path, int reference_segment, double reference_s, int foot_segment, double foot_s) {
@@ -59,6 +52,52 @@ void FootCarrier::locate(const Path& path, int reference_segment, double referen
     const double target = path.offset(reference_segment) + reference_s - lag_;
     path.locate(target, hint_, segment, s);
     hint_ = segment;
+}
+
+void FootCarrier::carry(const Path& path, const int* reference_segment, const double* reference_s, int rows,
+                        const AxisCoordinates& coords, const double* fallback, double* point, double* tangent) {
+    const std::vector<double>& offsets = path.offsets();
+    const std::vector<Segment>& segments = path.segments();
+    const int q = static_cast<int>(coords.size());
+    unsigned seen = 0;
+    bool twice = false;
+    for (int a = 0; a < q; ++a)
+        if (coords[a] >= 0) {
+            twice = twice || ((seen >> coords[a]) & 1u);
+            seen |= 1u << coords[a];
+        }
+    Segment::AngleCache angle;
+    for (int i = 0; i < rows; ++i) {
+        const double target = offsets[static_cast<std::size_t>(reference_segment[i])] + reference_s[i] - lag_;
+        int seg = hint_;
+        double s = 0;
+        const std::size_t h = static_cast<std::size_t>(hint_);
+        if (offsets[h] <= target && target <= offsets[h + 1] && segments[h].length > 0) {
+            // Path::locate's answer when the target lies on the hint's segment.
+            s = std::clamp(target - offsets[h], 0.0, segments[h].length);
+        } else {
+            path.locate(target, hint_, seg, s);
+            hint_ = seg;
+        }
+        Vector3 p, t;
+        segments[static_cast<std::size_t>(seg)].point_tangent(s, p, t, &angle);
+        double* pi = point + i * q;
+        double* ti = tangent + i * q;
+        for (int a = 0; a < q; ++a) {
+            const int c = coords[a];
+            pi[a] = c >= 0 ? p[c] : fallback[i * q + a];
+            ti[a] = c >= 0 ? t[c] : 0.0;
+        }
+        // As path_point_in_axes: renormalised only when the machine lacks a coordinate the
+        // segment moves along, or drives one with two axes.
+        bool renormalise = twice;
+        for (int c = 0; c < 3; ++c) renormalise = renormalise || (!((seen >> c) & 1u) && t[c] != 0.0);
+        if (renormalise) {
+            AxisVector v = Eigen::Map<const AxisVector>(ti, q);
+            normalise_tangent(v);
+            for (int a = 0; a < q; ++a) ti[a] = v[a];
+        }
+    }
 }
 
 }  // namespace contourlab

@@ -103,8 +103,68 @@ Vector3 Segment::tangent(double s) const {
     const double r = radius + radius_change * f;
     const Vector3 radial = std::cos(phi) * u + std::sin(phi) * w;
     const Vector3 across = -std::sin(phi) * u + std::cos(phi) * w;
+    // A circular arc's tangent is the unit vector across (u and w are orthonormal), signed by
+    // the sense of rotation: no square root on the foot estimator's path.
+    if (radius_change == 0.0 && rise == 0.0) return sweep > 0 ? across : Vector3(-across);
     const Vector3 d = r * sweep * across + radius_change * radial + rise * normal;  // d point / d f
     return d.normalized();
+}
+
+void Segment::point_tangent(double s, Vector3& p, Vector3& t, AngleCache* cache) const {
+    // The formulas of point() and tangent(), sharing the angle: the foot estimator asks
+    // for both at every stage of every step.
+    if (length <= 0) {
+        p = start;
+        t.setZero();
+        return;
+    }
+    if (kind == SegmentKind::line) {
+        p = s <= 0 ? start : s >= length ? end : Vector3(start + direction * s);
+        t = direction;
+        return;
+    }
+    const double f = std::clamp(s / length, 0.0, 1.0);
+    const double phi = sweep * f;
+    const double r = radius + radius_change * f;
+    double c, sn;
+    constexpr double kSmallAngle = 0.0625;  // rad: the series below is exact to 1e-21 under it
+    constexpr int kMaxRotations = 32;
+    const double delta = cache ? phi - cache->phi : 0.0;
+    if (cache && cache->segment == this && std::abs(delta) < kSmallAngle && cache->steps < kMaxRotations) {
+        // Taylor series to delta^9 and delta^10, in Horner form with multiplications only.
+        const double d2 = delta * delta;
+        const double sd =
+            delta + delta * d2 * (-1.0 / 6 + d2 * (1.0 / 120 + d2 * (-1.0 / 5040 + d2 * (1.0 / 362880))));
+        const double cd =
+            1.0 + d2 * (-0.5 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320 + d2 * (-1.0 / 3628800)))));
+        c = cache->cos_phi * cd - cache->sin_phi * sd;
+        sn = cache->sin_phi * cd + cache->cos_phi * sd;
+        ++cache->steps;
+    } else {
+        c = std::cos(phi);
+        sn = std::sin(phi);
+        if (cache) {
+            cache->segment = this;
+            cache->steps = 0;
+        }
+    }
+    if (cache) {
+        cache->phi = phi;
+        cache->cos_phi = c;
+        cache->sin_phi = sn;
+    }
+    const Vector3 radial = c * u + sn * w;
+    const Vector3 across = -sn * u + c * w;
+    if (radius_change == 0.0 && rise == 0.0)
+        t = sweep > 0 ? across : Vector3(-across);
+    else
+        t = (r * sweep * across + radius_change * radial + rise * normal).normalized();
+    if (s <= 0)
+        p = start;
+    else if (s >= length)
+        p = end;
+    else
+        p = center + r * radial + normal * (rise * f);
 }
 
 double Segment::closest(const Vector3& p, double s_hint) const {
@@ -159,6 +219,11 @@ FootPoint Path::nearest(const Vector3& p, int hint_segment, double hint_s, doubl
     hint_segment = std::clamp(hint_segment, 0, n - 1);
     auto consider = [&](int i, double s_hint) {
         const Segment& seg = segments_[static_cast<std::size_t>(i)];
+        // Every point of the segment is within its length of its start, so a segment whose
+        // start is farther than best + length cannot win: skip its search (and its arc's
+        // trigonometry). The margin keeps rounding from ever skipping a winner.
+        const double reach = best.distance + seg.length;
+        if ((p - seg.start).squaredNorm() > reach * reach * (1.0 + 1e-9) + 1e-18) return;
         const double s = seg.closest(p, s_hint);
         const Vector3 q = seg.point(s);
         const double dist = (q - p).norm();

@@ -45,6 +45,27 @@ void rk4_step(const AxisPlantParams& m, AxisPlantState& s, double vc, double t, 
     if (m.order == PlantOrder::first) s.a = (m.kv * input - s.v) / m.tau;
 }
 
+bool period_map(const AxisPlantParams& m, double h, int substeps, PlantPeriodMap& map) {
+    if (m.coulomb_v != 0 || m.viscous_v_per_mm_s != 0 || m.load_step_v != 0 || m.load_sine_v != 0) return false;
+    // The map's columns are the responses to unit states and to a unit command.
+    auto period = [&](AxisPlantState s, double vc) {
+        for (int j = 0; j < substeps; ++j) rk4_step(m, s, vc, j * h, h);
+        return s;
+    };
+    const AxisPlantState unit[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (int c = 0; c < 3; ++c) {
+        const AxisPlantState s = period(unit[c], 0.0);
+        map.phi[0][c] = s.p;
+        map.phi[1][c] = s.v;
+        map.phi[2][c] = s.a;
+    }
+    const AxisPlantState g = period(AxisPlantState{}, 1.0);
+    map.gamma[0] = g.p;
+    map.gamma[1] = g.v;
+    map.gamma[2] = g.a;
+    return true;
+}
+
 void validate(const AxisPlantParams& m) {
     auto positive = [](double x, const char* field) {
         if (!(x > 0) || !std::isfinite(x))

@@ -19,6 +19,11 @@ Simulation::Simulation(MachineModel machine, std::shared_ptr<const Path> path, s
     substeps_ = machine_.substeps();
     h_ = machine_.ts / substeps_;
     states_.resize(static_cast<std::size_t>(q_));
+    period_.resize(static_cast<std::size_t>(q_));
+    linear_.resize(static_cast<std::size_t>(q_));
+    for (int i = 0; i < q_; ++i)
+        linear_[static_cast<std::size_t>(i)] =
+            period_map(machine_.axes[static_cast<std::size_t>(i)].plant, h_, substeps_, period_[static_cast<std::size_t>(i)]);
     for (AxisVector* v : {&position_, &velocity_, &measured_position_, &measured_velocity_, &command_, &u_})
         v->setZero(q_);
     controller_->reset(machine_);
@@ -38,6 +43,7 @@ void Simulation::reset(const AxisVector& position, int first_segment, double fir
     true_foot_.segment = first_segment;
     true_foot_.s = first_arc;
     measured_foot_ = true_foot_;
+    feet_equal_ = true;
 }
 
 Vector3 Simulation::embed(const AxisVector& position) const {
@@ -89,7 +95,13 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         if (path_) {
             true_foot_ = path_->track(embed(position_), true_foot_, segment[k], arc[k]);
             contour = true_foot_.distance;
-            if (want_foot) measured_foot_ = path_->track(embed(measured_position_), measured_foot_, segment[k], arc[k]);
+            if (want_foot) {
+                // With ideal sensors the measured position is the true one, and the same search
+                // from the same previous foot point gives the same answer.
+                feet_equal_ = feet_equal_ && measured_position_ == position_;
+                measured_foot_ = feet_equal_ ? true_foot_
+                                             : path_->track(embed(measured_position_), measured_foot_, segment[k], arc[k]);
+            }
         }
         // Controller, then the P loops.
         ctx.k = steps_;
@@ -136,7 +148,10 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         for (int i = 0; i < q_; ++i) {
             const AxisPlantParams& plant = machine_.axes[static_cast<std::size_t>(i)].plant;
             AxisPlantState& s = states_[static_cast<std::size_t>(i)];
-            for (int j = 0; j < substeps_; ++j) rk4_step(plant, s, command_[i], t + j * h_, h_);
+            if (linear_[static_cast<std::size_t>(i)])
+                advance(period_[static_cast<std::size_t>(i)], s, command_[i]);
+            else
+                for (int j = 0; j < substeps_; ++j) rk4_step(plant, s, command_[i], t + j * h_, h_);
         }
         ++steps_;
     }

@@ -359,6 +359,25 @@ TEST_CASE("rhc compute() does not allocate") {
             g_counting = false;
             CHECK(g_allocations == 0);
             CHECK(u.allFinite());
+            // The other paths: a straight move (kept factors, then gains) and a planar one
+            // (the last axis standing: the axes solved in two groups), reference estimator.
+            RowMatrix line = w.tangent, planar = w.tangent;
+            for (int i = 0; i <= st.horizon; ++i) {
+                line.row(i).setConstant(1.0 / std::sqrt(static_cast<double>(q)));
+                planar(i, q - 1) = 0.0;
+            }
+            ControlContext plain = ctx;
+            plain.path = nullptr;
+            plain.foot = nullptr;
+            g_allocations = 0;
+            g_counting = true;
+            plain.tangent = line.data();
+            for (int k = 0; k < 3; ++k) c.compute(plain, u);
+            plain.tangent = planar.data();
+            for (int k = 0; k < 3; ++k) c.compute(plain, u);
+            g_counting = false;
+            CHECK(g_allocations == 0);
+            CHECK(u.allFinite());
         }
     }
     FeedforwardController pff;

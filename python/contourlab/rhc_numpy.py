@@ -7,7 +7,8 @@ baseline of the step-time benchmark. Two solvers of the same finite-horizon prob
 - :func:`rhc_input`: the backward Riccati recursion for the value function
   V_i(x) = x^T H_i x + 2 h_i^T x + const, then u(k) (what the C++ controller does);
 - :func:`rhc_input_dense`: the whole problem stacked as one dense weighted least-squares
-  problem in the N inputs and solved with ``np.linalg.lstsq`` (slow, but obviously right).
+  problem in the N inputs (:func:`condensed_least_squares`) and solved with
+  ``np.linalg.lstsq`` (slow, but obviously right).
 
 The model, for stages i = 0..N (stage 0 is step k):
 
@@ -31,6 +32,7 @@ __all__ = [
     "augment_integral",
     "rhc_input",
     "rhc_input_dense",
+    "condensed_least_squares",
     "rhc_problem",
 ]
 
@@ -219,17 +221,19 @@ def rhc_input(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0):
     return -np.linalg.solve(G, B.T @ (H @ (A_seq[0] @ np.asarray(x0, dtype=float) + w_seq[0]) + h))
 
 
-def rhc_input_dense(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0, return_all=False):
-    """u(k) of the same problem solved as one dense least-squares problem.
+def condensed_least_squares(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0):
+    """The finite-horizon problem condensed into one weighted least-squares problem in U.
 
     The predicted states are affine in the stacked inputs U = [u(0); ...; u(N-1)]:
-    x(i) = F_i x0 + f_i + G_i U. The cost is ||W (E U + e)||^2 with the weighted outputs
-    y(1..N) and inputs stacked, minimised by ``np.linalg.lstsq`` (y(0) does not depend on U).
-    Parameters as :func:`rhc_input`.
+    x(i) = F_i x0 + f_i + G_i U, so the cost is ||E U + e||^2 with the weighted outputs
+    y(1..N) and inputs stacked (y(0) does not depend on U). Its minimiser is the solution of
+    the normal equations, the QP  min 1/2 U^T (2 E^T E) U + (2 E^T e)^T U  that a condensed
+    QP solver is given. Parameters as :func:`rhc_input`.
 
     Returns
     -------
-    (m,) ndarray, or (N, m) ndarray of all inputs with ``return_all``.
+    E : (p N + m N, m N) ndarray
+    e : (p N + m N,) ndarray
     """
     B = np.asarray(B, dtype=float)
     w_seq = np.asarray(w_seq, dtype=float)
@@ -265,8 +269,21 @@ def rhc_input_dense(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0, return_all=False
         block[:, i * m : (i + 1) * m] = Wr
         rows_E.append(block)
         rows_e.append(np.zeros(m))
-    E = np.vstack(rows_E)
-    e = np.concatenate(rows_e)
+    return np.vstack(rows_E), np.concatenate(rows_e)
+
+
+def rhc_input_dense(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0, return_all=False):
+    """u(k) of the same problem solved as one dense least-squares problem.
+
+    The problem of :func:`condensed_least_squares`, minimised by ``np.linalg.lstsq``.
+    Parameters as :func:`rhc_input`.
+
+    Returns
+    -------
+    (m,) ndarray, or (N, m) ndarray of all inputs with ``return_all``.
+    """
+    m = np.asarray(B).shape[1]
+    E, e = condensed_least_squares(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0)
     U, *_ = np.linalg.lstsq(E, -e, rcond=None)
-    U = U.reshape(N, m)
+    U = U.reshape(-1, m)
     return U if return_all else U[0]

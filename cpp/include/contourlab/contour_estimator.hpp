@@ -5,6 +5,7 @@
 /// near) the path that is normal to the unit path tangent t there. Rc and t come from the
 /// reference (`reference`, the paper's eq. 8) or from the foot point of P (`foot`).
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -27,9 +28,26 @@ ContourEstimator parse_estimator(const std::string& text);
 /// Path coordinate (0 X, 1 Y, 2 Z, or -1 for none) of each machine axis.
 using AxisCoordinates = Eigen::Matrix<int, Eigen::Dynamic, 1, 0, kMaxAxes, 1>;
 
+/// Below this norm a tangent carries no direction: the planner writes zeros for standing
+/// samples and a degenerate projection would amplify rounding noise.
+inline constexpr double kTangentEpsilon = 1e-12;
+
 /// Scale t to unit length in place; a (near-)zero t becomes exactly zero, so that the
 /// projector I - t t^T turns into I (the machine stands: all of the error counts).
-void normalise_tangent(AxisVector& t);
+/// Inline: the controllers call it for every stage of every step.
+inline void normalise_tangent(AxisVector& t) {
+    double squared = 0;
+    for (Eigen::Index i = 0; i < t.size(); ++i) squared += t[i] * t[i];
+    const double norm = std::sqrt(squared);
+    if (norm > kTangentEpsilon && std::isfinite(norm)) {
+        // Divided, not multiplied by 1/norm: a one-axis tangent must come out exactly +-1
+        // (so that M = 1 - t^2 is exactly 0, as in the numpy oracle).
+        if (norm != 1.0)
+            for (Eigen::Index i = 0; i < t.size(); ++i) t[i] /= norm;
+    } else {
+        t.setZero();
+    }
+}
 
 /// eps = (I - t t^T)(target - position), mm, for a unit or zero t.
 void contour_estimate(const AxisVector& target, const AxisVector& position, const AxisVector& t, AxisVector& eps);
@@ -44,8 +62,10 @@ void contour_estimate(const AxisVector& target, const AxisVector& position, cons
 /// @param fallback   axis values for axes off the path, mm (q entries)
 /// @param point      out: q entries, mm
 /// @param tangent    out: q entries, unit or zero
+/// @param cache      optional: the angle of the previous call, for consecutive points on an
+///                   arc (Segment::point_tangent)
 void path_point_in_axes(const Path& path, int segment, double s, const AxisCoordinates& coords, const double* fallback,
-                        AxisVector& point, AxisVector& tangent);
+                        AxisVector& point, AxisVector& tangent, Segment::AngleCache* cache = nullptr);
 
 /// Carry a foot point along the reference (DESIGN.md section 4, `foot` estimator): the path
 /// location the same arc length behind R(i) as the foot point Pc is behind R(k).
@@ -59,6 +79,14 @@ public:
     void locate(const Path& path, int reference_segment, double reference_s, int& segment, double& s);
     /// Arc length of the foot point behind the reference, mm (negative when ahead).
     double lag_mm() const { return lag_; }
+
+    /// locate() and path_point_in_axes() for a run of stages: the carried location of each
+    /// reference row (reference_segment[i], reference_s[i]), i < rows, and its point and unit
+    /// tangent in axis coordinates, into point and tangent (rows x q, row-major). fallback
+    /// holds the axis values for axes off the path (rows x q). The same results as the two
+    /// calls, without their per-stage overhead (the stages step along one segment mostly).
+    void carry(const Path& path, const int* reference_segment, const double* reference_s, int rows,
+               const AxisCoordinates& coords, const double* fallback, double* point, double* tangent);
 
 private:
     double lag_ = 0;

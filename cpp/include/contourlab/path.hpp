@@ -45,6 +45,17 @@ struct Segment {
     Vector3 point(double s) const;
     /// Unit tangent at arc length s; zero for a zero-length segment.
     Vector3 tangent(double s) const;
+    /// The angle of the last point_tangent() on an arc, for stepping along it.
+    struct AngleCache {
+        const Segment* segment = nullptr;
+        double phi = 0, cos_phi = 1, sin_phi = 0;  ///< rad
+        int steps = 0;                             ///< rotations since the last exact sine and cosine
+    };
+    /// point(s) and tangent(s) at once (an arc's sine and cosine computed once). With a cache,
+    /// a point on the same arc less than 1/16 rad from the cached one is reached by rotating the
+    /// cached angle (a short series for the small angle's sine and cosine, exact to rounding),
+    /// and every 32nd by the library's sine and cosine again, which bounds the rounding drift.
+    void point_tangent(double s, Vector3& point, Vector3& tangent, AngleCache* cache = nullptr) const;
     /// Arc length of the point of this segment nearest to p, searched locally from s_hint
     /// (on a multi-turn arc, the turn nearest the hint wins).
     double closest(const Vector3& p, double s_hint) const;
@@ -72,6 +83,9 @@ public:
     double length() const { return cumulative_.empty() ? 0.0 : cumulative_.back(); }
     /// Arc length from the path start to the start of segment i, mm.
     double offset(int i) const { return cumulative_.at(static_cast<std::size_t>(i)); }
+    /// Arc lengths from the path start to the start of every segment and to the end
+    /// (size() + 1 entries), mm.
+    const std::vector<double>& offsets() const { return cumulative_; }
 
     Vector3 point(int segment, double s) const { return segments_[static_cast<std::size_t>(segment)].point(s); }
     Vector3 tangent(int segment, double s) const { return segments_[static_cast<std::size_t>(segment)].tangent(s); }

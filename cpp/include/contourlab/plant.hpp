@@ -43,6 +43,28 @@ double disturbance_v(const AxisPlantParams& params, const AxisPlantState& s, dou
 /// over it (friction's sign change would make the ODE stiff otherwise).
 void rk4_step(const AxisPlantParams& params, AxisPlantState& state, double vc, double t, double h);
 
+/// Whole control periods of a disturbance-free axis. Without disturbances the plant is
+/// linear and time-invariant and the command is held, so `substeps` RK4 steps of length h
+/// compose into one affine map of the state, x+ = Phi x + gamma vc: the same integration
+/// (the same polynomial in h of the same matrix), evaluated as 12 multiply-adds instead of
+/// substeps x 4 derivative evaluations. It agrees with the step-by-step loop to rounding.
+struct PlantPeriodMap {
+    double phi[3][3] = {};  ///< state rows p, v, a by columns p, v, a
+    double gamma[3] = {};   ///< response to vc = 1 V
+};
+
+/// The period map of an axis, or false when it has a disturbance (friction or load), whose
+/// dependence on the state and time rk4_step has to follow sub-step by sub-step.
+bool period_map(const AxisPlantParams& params, double h, int substeps, PlantPeriodMap& map);
+
+/// Advance one axis by one control period with the held command vc (V).
+inline void advance(const PlantPeriodMap& m, AxisPlantState& s, double vc) {
+    const double p = s.p, v = s.v, a = s.a;
+    s.p = m.phi[0][0] * p + m.phi[0][1] * v + m.phi[0][2] * a + m.gamma[0] * vc;
+    s.v = m.phi[1][0] * p + m.phi[1][1] * v + m.phi[1][2] * a + m.gamma[1] * vc;
+    s.a = m.phi[2][0] * p + m.phi[2][1] * v + m.phi[2][2] * a + m.gamma[2] * vc;
+}
+
 /// Check a parameter set; throws Error naming the bad field.
 void validate(const AxisPlantParams& params);
 

@@ -12,6 +12,7 @@
 /// Only u(k) is applied. With integral action the state is augmented by z, the integrated
 /// contour error (mm s): z(i+1) = z(i) + Ts eps(i), and z(i)^T W z(i) joins every stage.
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -49,12 +50,29 @@ struct RhcSettings {
     void validate() const;
 };
 
+namespace detail {
+class RhcKernelBase;
+struct RhcStages;
+}
+
 /// The receding-horizon LQ contouring controller. reset() sizes everything; compute()
 /// solves the horizon's backward Riccati recursion and returns u(k), without allocating.
+///
+/// The recursion exploits the model's structure (block-diagonal A and B, the projector in
+/// C^T Q C, symmetric H) and runs on fixed-size matrices for q = 1 to 3. When the stage
+/// tangents repeat bit for bit from one step to the next (a straight move), the matrix half
+/// of the recursion is reused, and u becomes a fixed linear map of the state and the window.
+/// On machines of up to three axes, axes that stand over the whole window (zero tangent
+/// component at every stage) are solved apart from the moving ones: the problem is block
+/// diagonal between them, so a planar contour on a three-axis mill costs a two-axis step.
+/// Implementation: cpp/src/rhc_kernel.hpp.
 class RhcController final : public Controller {
 public:
     /// @throws Error on invalid settings
     explicit RhcController(RhcSettings settings);
+    ~RhcController() override;
+    RhcController(const RhcController&) = delete;
+    RhcController& operator=(const RhcController&) = delete;
 
     std::string name() const override { return "rhc"; }
     int horizon() const override { return settings_.horizon; }
@@ -69,7 +87,8 @@ public:
     /// Number of axes q and model states (2q, or 3q with integral action) after reset().
     int axes() const { return q_; }
     int states() const { return n_; }
-    /// Closed-P-loop model after reset(): Abar (2q x 2q), B (2q x q), Kp (q, V/mm).
+    /// Closed-P-loop model after reset(), states [p_1 v_1 ... p_q v_q]: Abar (2q x 2q),
+    /// B (2q x q, and zero rows for the integrators), Kp (q, V/mm).
     const RhcMatrix& closed_loop_a() const { return a_bar_; }
     const RhcInputMatrix& input_b() const { return b_; }
     const AxisVector& kp() const { return kp_; }
@@ -80,34 +99,30 @@ public:
     const AxisVector& last_estimate() const { return eps_now_; }
 
 private:
-    // Rc(i) and t(i) for every stage, from the estimator.
-    void stage_points(const ControlContext& ctx);
-    // Stage i's contour-error map eps(i) = C x + d into c_i_, d_i_.
-    void stage_output(int i);
-    // The dynamics of the stage whose output stage_output() just built, into a_i_ and w_i_:
-    // the closed P loops driven by R(i), and with integral action z+ = z + Ts (C x + d).
-    void stage_dynamics(const double* reference_row);
+    // Rc(i) and unit t(i) for every stage, from the estimator; returns the Rc array.
+    const double* stage_points(const ControlContext& ctx);
+    // Solve the axes in mask (bit a: axis a) as a problem of their own, into their entries of u.
+    void solve_group(unsigned mask, const detail::RhcStages& stages, const ControlContext& ctx, AxisVector& u);
+
+    // Machines with up to this many axes get a kernel for every group of axes.
+    static constexpr int kMaxSplitAxes = 3;
 
     RhcSettings settings_;
     int q_ = 0, n_ = 0, nx_ = 0;  // axes, model states, plant states (2q)
     double ts_ = 1e-3;
     AxisCoordinates coords_;
-    AxisVector kp_, r_diag_, z_, eps_now_;
+    AxisVector kp_, z_, eps_now_, point_, tangent_;
     RhcMatrix a_bar_;      // 2q x 2q
     RhcInputMatrix b_;     // n x q (zero rows for z)
-    // Per stage i = 0..N: linearisation point Rc(i) and unit tangent t(i) in axis space.
-    std::vector<AxisVector> rc_, t_;
+    // Per stage i = 0..N, row-major (N+1) x q: linearisation points Rc(i) and unit tangents.
+    std::vector<double> rc_, t_;
     FootCarrier carrier_;
-    // Recursion workspace.
-    RhcMatrix a_i_, h_, h_next_, ph_;
-    RhcVector hv_, hv_next_, w_i_, x0_, g_;
-    RhcInputMatrix hb_;
-    RhcOutputMatrix c_i_, kgain_;
-    RhcMatrix cqc_;
-    RhcVector cqd_;
-    AxisMatrix m_i_, gram_;
-    AxisVector d_i_, tmp_q_;
-    Eigen::LLT<AxisMatrix> llt_;
+    // kernels_[mask] solves the axes in mask; full_mask_ is the whole machine.
+    std::vector<std::unique_ptr<detail::RhcKernelBase>> kernels_;
+    unsigned full_mask_ = 0;
+    // A group's stage arrays and state, gathered.
+    std::vector<double> sub_reference_, sub_tangent_, sub_point_;
+    AxisVector sub_p_, sub_v_, sub_z_, sub_u_;
 };
 
 }  // namespace contourlab

@@ -82,6 +82,11 @@ private:
     double h_ = 0;
     long steps_ = 0;
     std::vector<AxisPlantState> states_;
+    // Per axis: whole-period map of a disturbance-free plant (linear_[i]), else RK4 sub-steps.
+    std::vector<PlantPeriodMap> period_;
+    std::vector<unsigned char> linear_;
+    // The measured foot point has followed the true one exactly so far (ideal sensors).
+    bool feet_equal_ = true;
     AxisVector position_, velocity_, measured_position_, measured_velocity_, command_, u_;
     FootPoint true_foot_, measured_foot_;
     std::mt19937_64 rng_;
