@@ -169,6 +169,15 @@ def _weight(w, m):
     return w
 
 
+def _as_arrays(A_seq, B, w_seq, C_seq, d_seq):
+    """The problem's arrays as float arrays, a single closed-loop A broadcast over the N stages."""
+    B, w_seq, C_seq, d_seq = (np.asarray(a, dtype=float) for a in (B, w_seq, C_seq, d_seq))
+    A_seq = np.asarray(A_seq, dtype=float)
+    if A_seq.ndim == 2:
+        A_seq = np.broadcast_to(A_seq, (w_seq.shape[0],) + A_seq.shape)
+    return A_seq, B, w_seq, C_seq, d_seq
+
+
 def rhc_input(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0):
     """u(k) of the finite-horizon problem by the backward recursion (DESIGN.md section 5).
 
@@ -196,14 +205,8 @@ def rhc_input(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0):
     (m,) ndarray
         The first input u(k).
     """
-    B = np.asarray(B, dtype=float)
-    w_seq = np.asarray(w_seq, dtype=float)
-    C_seq = np.asarray(C_seq, dtype=float)
-    d_seq = np.asarray(d_seq, dtype=float)
+    A_seq, B, w_seq, C_seq, d_seq = _as_arrays(A_seq, B, w_seq, C_seq, d_seq)
     N = w_seq.shape[0]
-    A_seq = np.asarray(A_seq, dtype=float)
-    if A_seq.ndim == 2:
-        A_seq = np.broadcast_to(A_seq, (N,) + A_seq.shape)
     p = C_seq.shape[1]
     Qm, Sm, Rm = _weight(Q, p), _weight(S, p), _weight(R, B.shape[1])
 
@@ -235,14 +238,8 @@ def condensed_least_squares(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0):
     E : (p N + m N, m N) ndarray
     e : (p N + m N,) ndarray
     """
-    B = np.asarray(B, dtype=float)
-    w_seq = np.asarray(w_seq, dtype=float)
-    C_seq = np.asarray(C_seq, dtype=float)
-    d_seq = np.asarray(d_seq, dtype=float)
+    A_seq, B, w_seq, C_seq, d_seq = _as_arrays(A_seq, B, w_seq, C_seq, d_seq)
     N = w_seq.shape[0]
-    A_seq = np.asarray(A_seq, dtype=float)
-    if A_seq.ndim == 2:
-        A_seq = np.broadcast_to(A_seq, (N,) + A_seq.shape)
     n, m = B.shape
     p = C_seq.shape[1]
     Qm, Sm, Rm = _weight(Q, p), _weight(S, p), _weight(R, m)
