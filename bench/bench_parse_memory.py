@@ -1,6 +1,6 @@
 """Peak memory of parsing a 1,000,000-block program and building its exact path (and planning it).
 
-The program is written to a temporary file by streaming (so its generation does not count),
+The program is written to a temporary file by this process (so its generation does not count),
 then a fresh Python process parses it with ``parse_file``, builds ``build_path`` and, with
 ``--plan``, plans it on mill-xyz; that process reports its own peak RSS
 (``resource.getrusage(RUSAGE_SELF).ru_maxrss``), which covers the interpreter, numpy, the
@@ -14,9 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-import random
 import subprocess
 import sys
 import tempfile
@@ -51,38 +49,14 @@ print(json.dumps(out))
 
 
 def write_program(path: str, blocks: int, seed: int = 0) -> int:
-    """Stream a CAM-style program of ``blocks`` motion blocks (1 arc in 40) to ``path``."""
-    rnd = random.Random(seed)
-    x = y = 0.0
-    heading = 0.0
-    lines = 0
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write("G21 G90 G94 G17\nG0 X0 Y0 Z5\nG1 Z-1 F800\n")
-        lines += 3
-        written = 2
-        buf = []
-        while written < blocks:
-            written += 1
-            if written % 40 == 0:
-                r = rnd.uniform(1.0, 5.0)
-                cx, cy = x - r * math.cos(heading), y - r * math.sin(heading)
-                heading += rnd.uniform(0.3, 2.5)
-                ex, ey = cx + r * math.cos(heading), cy + r * math.sin(heading)
-                buf.append(f"G3 X{ex:.4f} Y{ey:.4f} I{cx - x:.4f} J{cy - y:.4f}\n")
-                x, y = float(f"{ex:.4f}"), float(f"{ey:.4f}")
-            else:
-                heading += rnd.uniform(-0.2, 0.2)
-                step = rnd.uniform(0.05, 0.5)
-                x += step * math.cos(heading)
-                y += step * math.sin(heading)
-                buf.append(f"G1 X{x:.4f} Y{y:.4f} Z{-1.0 + 0.2 * math.sin(written / 300.0):.4f}\n")
-            if len(buf) >= 10000:
-                fh.write("".join(buf))
-                lines += len(buf)
-                buf.clear()
-        fh.write("".join(buf) + "M2\n")
-        lines += len(buf) + 1
-    return lines
+    """Write the benchmark's CAM-style program (:func:`contourlab.bench.cam_program`: short G1
+    moves, 1 arc in 40) of about ``blocks`` motion blocks to ``path``; returns its line count."""
+    from contourlab.bench import cam_program
+
+    text = cam_program(lines=blocks + 10, seed=seed)  # + the header and footer lines
+    with open(path, "w", encoding="ascii") as fh:
+        fh.write(text)
+    return text.count("\n")
 
 
 def measure(blocks: int = 1_000_000, plan: bool = False) -> dict:
