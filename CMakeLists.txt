@@ -44,9 +44,11 @@ add_library(contourlab_core
   cpp/src/plant.cpp
   cpp/src/machine.cpp
   cpp/src/path.cpp
+  cpp/src/foot_tracker.cpp
   cpp/src/simulation.cpp
   cpp/src/contour_estimator.cpp
   cpp/src/rhc_controller.cpp
+  cpp/src/small_solvers.cpp
   cpp/src/feedforward_controller.cpp
   cpp/src/cross_coupled_controller.cpp
 )

@@ -193,7 +193,7 @@ def test_magnified_path_scales_the_deviation_from_the_path():
     planned = plan(small_program(), Machine.preset("paper-xy"))
     run = simulate(planned, ControllerSpec("p"))
     steps, pts = magnified_path(planned, run, 100.0)
-    feed = run.extra["feed_move"][steps]
+    feed = run.feed_move[steps]
     assert np.isnan(pts[~feed]).all() and np.isfinite(pts[feed]).all()
     # Distance of the magnified point to the path is 100x the contour error (circle part:
     # centre (20, 0), radius 10; points of the line part have |y| tiny).

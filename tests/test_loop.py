@@ -17,9 +17,9 @@ def run_core(machine, path, reference, tangent=None, segment=None, arc=None):
     arc = np.zeros(n) if arc is None else arc
     sim = _core.Simulation(machine.to_core(), path, _core.PController(), np.zeros(3))
     sim.reset(reference[0].copy(), 0, 0.0)
-    status, position, velocity, command, contour = sim.run(reference, tangent, segment, arc, n)
-    assert not status.diverged
-    return position, velocity, command, contour
+    out = sim.run(reference, tangent, segment, arc, n)
+    assert not out.status.diverged
+    return out.position, out.velocity, out.command, out.contour_error
 
 
 @pytest.mark.parametrize("preset", ["paper-xy", "paper-xy-mismatch"])

@@ -6,10 +6,6 @@ import json
 
 import pytest
 
-pytest.importorskip("contourlab.gcode")
-pytest.importorskip("contourlab.planner")
-pytest.importorskip("matplotlib")
-
 
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory):
@@ -27,11 +23,10 @@ def paper(tmp_path_factory):
     return code, stdout.getvalue(), runs, out / "figures"
 
 
-def steady(runs, experiment, program, machine, controller, estimator=None, integral=False):
+def steady(runs, experiment, program, machine, label):
     found = [r for r in runs if r["experiment"] == experiment and r["program"] == f"paper/{program}.nc"
-             and r["machine"] == machine and r["controller"] == controller and r["estimator"] == estimator
-             and bool(r.get("integral")) == integral]
-    assert len(found) == 1, (experiment, program, machine, controller, estimator, integral)
+             and r["machine"] == machine and r["label"] == label]
+    assert len(found) == 1, (experiment, program, machine, label)
     return found[0]["contour_error_max_steady_mm"]
 
 
@@ -45,46 +40,50 @@ def test_paper_command_writes_table_figures_and_json(paper):
     for p in figures.iterdir():
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for r in runs:
-        assert {"program", "machine", "controller", "estimator", "contour_error_max_steady_mm"} <= set(r)
+        assert {"program", "machine", "label", "controller", "estimator", "contour_error_max_steady_mm"} <= set(r)
     paper_runs = [r for r in runs if r["experiment"] == "paper"]
-    assert len(paper_runs) == 2 * 2 * 5
-    assert {(r["controller"], r["estimator"]) for r in paper_runs} == {
-        ("p", None), ("pff", None), ("ccc", None), ("rhc", "reference"), ("rhc", "foot")}
+    assert len(paper_runs) == 2 * 2 * 6
+    assert {(r["label"], r["controller"], r["estimator"]) for r in paper_runs} == {
+        ("p", "p", None), ("pff", "pff", None), ("ccc", "ccc", None), ("rhc-ref/P", "rhc", "reference"),
+        ("rhc-foot/P", "rhc", "foot"), ("rhc", "rhc", "foot")}
+    # The paper's RHC is the P base with the contour cost; contourlab's adds feedforward and lag.
+    paper_rhc = next(r for r in paper_runs if r["label"] == "rhc-foot/P")
+    ours = next(r for r in paper_runs if r["label"] == "rhc")
+    assert (paper_rhc["lag"], paper_rhc["feedforward"]) == (0.0, False)
+    assert ours["lag"] > 0 and ours["feedforward"] is True
 
 
-@pytest.mark.parametrize("program,machine", [("line", "paper-xy-mismatch"), ("circle", "paper-xy-mismatch")])
-def test_rhc_beats_p_tenfold_on_the_mismatched_experiments(paper, program, machine):
+@pytest.mark.parametrize("label", ["rhc-foot/P", "rhc"])
+@pytest.mark.parametrize("machine", ["paper-xy", "paper-xy-mismatch"])
+def test_rhc_is_a_thousand_times_below_p_on_both_circles(paper, machine, label):
     runs = paper[2]
-    p = steady(runs, "paper", program, machine, "p")
-    assert p / steady(runs, "paper", program, machine, "rhc", "foot") >= 10
+    assert steady(runs, "paper", "circle", machine, "p") / steady(runs, "paper", "circle", machine, label) >= 1000
 
 
-@pytest.mark.parametrize("program,machine", [("line", "paper-xy-mismatch"), ("circle", "paper-xy"),
-                                             ("circle", "paper-xy-mismatch")])
-def test_rhc_foot_beats_p_a_hundredfold(paper, program, machine):
+def test_the_papers_rhc_beats_p_a_thousandfold_on_the_mismatched_line(paper):
     runs = paper[2]
-    p = steady(runs, "paper", program, machine, "p")
-    assert p / steady(runs, "paper", program, machine, "rhc", "foot") >= 100
+    p = steady(runs, "paper", "line", "paper-xy-mismatch", "p")
+    for label in ("rhc-ref/P", "rhc-foot/P"):
+        assert p / steady(runs, "paper", "line", "paper-xy-mismatch", label) >= 1000
+    assert p / steady(runs, "paper", "line", "paper-xy-mismatch", "rhc") >= 100
 
 
-def test_rhc_foot_beats_pff_tenfold_on_the_mismatched_circle(paper):
+def test_rhc_beats_pff_tenfold_on_both_circles(paper):
     runs = paper[2]
-    pff = steady(runs, "paper", "circle", "paper-xy-mismatch", "pff")
-    assert pff / steady(runs, "paper", "circle", "paper-xy-mismatch", "rhc", "foot") >= 10
+    for machine in ("paper-xy", "paper-xy-mismatch"):
+        assert steady(runs, "paper", "circle", machine, "pff") / steady(runs, "paper", "circle", machine, "rhc") >= 10
 
 
 def test_reference_estimator_is_bias_limited_on_circles(paper):
-    """DESIGN.md section 4: driving the reference estimate to zero leaves P about r phi^2 / 2
-    off the circle: phi = lag / r with the P loops' lag v / (Kp kv) = 13.3 mm, so about 1.8 mm."""
+    """docs/design.md section 4: driving the reference estimate to zero leaves P about
+    r phi^2 / 2 off the circle: phi = lag / r with the P loops' lag v / (Kp kv) = 13.3 mm, so
+    about 1.8 mm."""
     runs = paper[2]
     lag = 500.0 / (0.5 * 75.0)
     bias = 50.0 * (lag / 50.0) ** 2 / 2
     for machine in ("paper-xy", "paper-xy-mismatch"):
-        ref = steady(runs, "paper", "circle", machine, "rhc", "reference")
+        ref = steady(runs, "paper", "circle", machine, "rhc-ref/P")
         assert 0.7 * bias < ref < 1.1 * bias
-    # On the mismatched line (no curvature, no bias) it does beat P tenfold.
-    assert steady(runs, "paper", "line", "paper-xy-mismatch", "p") / steady(
-        runs, "paper", "line", "paper-xy-mismatch", "rhc", "reference") >= 10
 
 
 def test_realistic_machine_keeps_the_rhc_ahead_and_integral_action_helps(paper):
@@ -92,10 +91,7 @@ def test_realistic_machine_keeps_the_rhc_ahead_and_integral_action_helps(paper):
     m = "paper-xy-realistic"
     for program in ("line", "circle"):
         p = steady(runs, "realistic", program, m, "p")
-        foot = steady(runs, "realistic", program, m, "rhc", "foot")
-        with_i = steady(runs, "realistic", program, m, "rhc", "foot", integral=True)
-        assert p / foot >= 10
-        assert with_i < foot
+        assert p / steady(runs, "realistic", program, m, "rhc") >= 10
+        assert p / steady(runs, "realistic", program, m, "rhc+I") >= 10
     # Friction and the step load are constant on the line: integral action removes most of it.
-    assert steady(runs, "realistic", "line", m, "rhc", "foot", integral=True) < steady(
-        runs, "realistic", "line", m, "rhc", "foot") / 10
+    assert steady(runs, "realistic", "line", m, "rhc+I") < steady(runs, "realistic", "line", m, "rhc") / 10

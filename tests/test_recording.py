@@ -254,7 +254,7 @@ def test_failed_run_leaves_a_readable_recording(tmp_path, planned_xyz):
 
     def on_chunk(chunk):
         logger(chunk)
-        seen.append(len(chunk["t"]))
+        seen.append(len(chunk))
         if len(seen) == 3:
             raise KeyboardInterrupt  # as Ctrl-C would, from inside the simulation loop
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from contourlab import _core, rhc_numpy
+import oracle as dense
+from contourlab import _core
 from contourlab.machine import Axis, Machine
 
 REL = 1e-9
@@ -28,18 +29,16 @@ def machine(q, seed=0):
     return Machine(name="random", axes=tuple(axes), ts=1e-3)
 
 
-def oracle(m, reference, tangent, p, v, Q, S, R, integral=0.0, z=None):
-    A, B, Kp = rhc_numpy.closed_loop_model([a.design_tau for a in m.axes], [a.design_kv for a in m.axes],
-                                           [a.kp for a in m.axes], m.ts)
-    A_seq, w_seq, C_seq, d_seq = rhc_numpy.rhc_problem(A, B, Kp, reference, tangent)
-    x0 = np.column_stack([p, v]).ravel()
-    if not integral:
-        return rhc_numpy.rhc_input_dense(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0)
-    q = len(p)
-    aug = rhc_numpy.augment_integral(A_seq, B, w_seq, C_seq, d_seq, m.ts)
-    Qa = np.diag([Q] * q + [integral] * q)
-    Sa = np.diag([S] * q + [integral] * q)
-    return rhc_numpy.rhc_input_dense(*aug, Qa, Sa, R, np.concatenate([x0, z]))
+def oracle(m, reference, tangent, p, v, Q, S, R, integral=0.0, z=None, lag=150.0):
+    """The independent dense solution (tests/oracle.py) for the settings of make()."""
+    return dense.first_input([(a.kp, a.design_tau, a.design_kv) for a in m.axes], m.ts, reference,
+                             [dense.unit(t) for t in tangent], p, v, horizon=len(reference) - 1, q=Q, s=S, r=R,
+                             lag=lag, integral=integral, feedforward=True, z=z)
+
+
+def make(**kw):
+    """A reference-estimator RHC with a lag weight and the feedforward base, as oracle() has it."""
+    return _core.RhcController(estimator="reference", lag=150.0, feedforward=True, **kw)
 
 
 def close(a, b, rel=REL):
@@ -65,7 +64,7 @@ def test_repeated_tangents_reuse_the_factors(q, N):
     m = machine(q, seed=q)
     direction = rng.normal(size=q)
     direction /= np.linalg.norm(direction)
-    c = _core.RhcController(horizon=N, q=800.0, s=1500.0, r=0.5, estimator="reference")
+    c = make(horizon=N, q=800.0, s=1500.0, r=0.5)
     c.reset(m.to_core())
     for k in range(6):
         reference, tangent, p, v = line_window(q, N + 1, 0.4 * k, direction, rng)
@@ -81,7 +80,7 @@ def test_standing_axes_are_solved_apart(q, standing):
     m = machine(q, seed=3)
     moving = [a for a in range(q) if a not in standing]
     N = 15
-    c = _core.RhcController(horizon=N, q=1000.0, s=1000.0, r=1.0, estimator="reference")
+    c = make(horizon=N, q=1000.0, s=1000.0, r=1.0)
     c.reset(m.to_core())
     for k in range(4):
         phi = 0.02 * (k + np.arange(N + 1))
@@ -103,7 +102,7 @@ def test_standing_axes_with_integral_action():
     rng = np.random.default_rng(4)
     m = machine(3, seed=5)
     N, W = 10, 1e6
-    c = _core.RhcController(horizon=N, q=500.0, s=900.0, r=0.8, estimator="reference", integral=W)
+    c = make(horizon=N, q=500.0, s=900.0, r=0.8, integral=W)
     c.reset(m.to_core())
     z = np.zeros(3)
     for k in range(4):
@@ -116,8 +115,7 @@ def test_standing_axes_with_integral_action():
         z = z - t0 * (t0 @ z)
         u = c.control(p, v, reference, tangent)
         assert close(u, oracle(m, reference, tangent, p, v, 500.0, 900.0, 0.8, integral=W, z=z), 1e-8), (k, u)
-        C0, d0 = rhc_numpy.contour_output(t0, reference[0])
-        z = z + m.ts * (C0 @ np.column_stack([p, v]).ravel() + d0)
+        z = z + m.ts * (np.eye(3) - np.outer(t0, t0)) @ (reference[0] - p)
         np.testing.assert_allclose(c.integrator, z, rtol=1e-12, atol=1e-15)
 
 
@@ -126,7 +124,7 @@ def test_paths_switch_as_the_window_moves():
     rng = np.random.default_rng(9)
     m = machine(3, seed=11)
     N = 12
-    c = _core.RhcController(horizon=N, q=1000.0, s=1000.0, r=1.0, estimator="reference")
+    c = make(horizon=N, q=1000.0, s=1000.0, r=1.0)
     c.reset(m.to_core())
     line = np.array([0.6, 0.8, 0.0])
     windows = []
@@ -141,8 +139,11 @@ def test_paths_switch_as_the_window_moves():
     windows.append((np.full((N + 1, 3), 1.0), np.zeros((N + 1, 3))))
     helix = np.array([0.0, 0.6, 0.8])
     windows.append(line_window(3, N + 1, 0.0, helix, rng)[:2])
+    held = np.zeros(3)
     for reference, tangent in windows:
         p = reference[0] + rng.normal(scale=0.2, size=3)
         v = rng.normal(scale=40, size=3)
         u = c.control(p, v, reference, tangent)
-        assert close(u, oracle(m, reference, tangent, p, v, 1000.0, 1000.0, 1.0)), u
+        # A standing window keeps the last direction of motion (the reference estimator's rule).
+        used, held = dense.held_tangents(tangent, held)
+        assert close(u, oracle(m, reference, used, p, v, 1000.0, 1000.0, 1.0)), u

@@ -40,7 +40,7 @@ def long_simulation():
 
 def run_once(sim, reference, tangent, segment, arc, n):
     sim.reset(reference[0].copy(), 0, 0.0)
-    status, *_ = sim.run(reference, tangent, segment, arc, n)
+    status = sim.run(reference, tangent, segment, arc, n).status
     assert not status.diverged, status.reason
     return status
 

@@ -94,15 +94,6 @@ py::array_t<double> control_step(Controller& controller, const DoubleArray& posi
     return out;
 }
 
-template <class Class>
-void add_step_methods(Class& cls) {
-    cls.def("reset", [](Controller& c, const MachineModel& m) { c.reset(m); }, py::arg("machine"),
-            "Prepare for a run on this machine (sizes, discretised design models, cleared integrators).")
-        .def("control", &control_step, py::arg("position"), py::arg("velocity"), py::arg("reference"),
-             py::arg("tangent"), py::arg("segment") = py::none(), py::arg("arc") = py::none(),
-             py::arg("path") = py::none(), py::arg("foot") = py::none(), kControlDoc);
-}
-
 py::array_t<double> matrix_to_numpy(const Eigen::Ref<const Eigen::MatrixXd>& m) {
     py::array_t<double> out({m.rows(), m.cols()});
     auto o = out.mutable_unchecked<2>();
@@ -213,6 +204,41 @@ py::dict build_info() {
     return d;
 }
 
+// Settings from keyword arguments, each defaulting to the C++ default.
+RhcSettings make_rhc_settings(py::kwargs kwargs) {
+    RhcSettings st;
+    for (auto item : kwargs) {
+        const std::string key = py::cast<std::string>(item.first);
+        const py::handle value = item.second;
+        if (key == "horizon")
+            st.horizon = py::cast<int>(value);
+        else if (key == "q")
+            st.q = py::cast<double>(value);
+        else if (key == "s")
+            st.s = py::cast<double>(value);
+        else if (key == "lag")
+            st.lag = py::cast<double>(value);
+        else if (key == "r")
+            st.r = py::cast<double>(value);
+        else if (key == "integral")
+            st.integral = py::cast<double>(value);
+        else if (key == "feedforward")
+            st.feedforward = py::cast<bool>(value);
+        else if (key == "estimator")
+            st.estimator = parse_estimator(py::cast<std::string>(value));
+        else if (key == "r_axis") {
+            if (value.is_none()) continue;
+            const auto r = py::cast<std::vector<double>>(value);
+            if (r.size() > static_cast<std::size_t>(kMaxAxes)) throw Error("rhc: r_axis has more than 6 entries");
+            st.r_axis.resize(static_cast<int>(r.size()));
+            for (std::size_t i = 0; i < r.size(); ++i) st.r_axis[static_cast<int>(i)] = r[i];
+        } else
+            throw Error("rhc: unknown setting '" + key +
+                        "'; settings: horizon, q, s, lag, r, r_axis, integral, estimator, feedforward");
+    }
+    return st;
+}
+
 }  // namespace
 
 void bind_controllers(py::module_& m) {
@@ -221,88 +247,113 @@ void bind_controllers(py::module_& m) {
     m.def("build_info", &build_info,
           "How the core was compiled: dict of compiler, flags (the CMake build type's), simd (Eigen's\n"
           "instruction sets in use) and eigen (version).");
-    auto p = py::class_<PController, Controller, std::shared_ptr<PController>>(
-        m, "PController", "Independent-axis P control (no correction).");
-    p.def(py::init<>());
-    add_step_methods(p);
 
-    auto pff = py::class_<FeedforwardController, Controller, std::shared_ptr<FeedforwardController>>(
+    // The interface once, on the base class: every controller resets and steps the same way.
+    py::class_<Controller, std::shared_ptr<Controller>>(m, "Controller", "A contouring controller.")
+        .def_property_readonly("name", &Controller::name)
+        .def_property_readonly("horizon", &Controller::horizon, "reference rows read beyond the current one")
+        .def_property_readonly("needs_foot", &Controller::needs_foot)
+        .def("reset", [](Controller& c, const MachineModel& machine) { c.reset(machine); }, py::arg("machine"),
+             "Prepare for a run on this machine (sizes, discretised design models, cleared integrators).")
+        .def("control", &control_step, py::arg("position"), py::arg("velocity"), py::arg("reference"),
+             py::arg("tangent"), py::arg("segment") = py::none(), py::arg("arc") = py::none(),
+             py::arg("path") = py::none(), py::arg("foot") = py::none(), kControlDoc);
+
+    py::class_<PController, Controller, std::shared_ptr<PController>>(m, "PController",
+                                                                       "Independent-axis P control (no correction).")
+        .def(py::init<>());
+
+    py::class_<FeedforwardController, Controller, std::shared_ptr<FeedforwardController>>(
         m, "FeedforwardController",
         "P plus velocity feedforward (``pff``): u = v_ref / kv (V), v_ref = (R(k+1) - R(k)) / Ts (mm/s),\n"
-        "kv the design model's gain ((mm/s)/V).");
-    pff.def(py::init<>());
-    add_step_methods(pff);
+        "kv the design model's gain ((mm/s)/V).")
+        .def(py::init<>());
 
-    auto ccc = py::class_<CrossCoupledController, Controller, std::shared_ptr<CrossCoupledController>>(
+    py::class_<CrossCoupledSettings>(m, "CrossCoupledSettings",
+                                     "Gains of the cross-coupled controller: kc (V/mm), ki (V/(mm s)).")
+        .def(py::init([](double kc, double ki) { return CrossCoupledSettings{kc, ki}; }),
+             py::arg("kc") = CrossCoupledSettings{}.kc, py::arg("ki") = CrossCoupledSettings{}.ki)
+        .def_readwrite("kc", &CrossCoupledSettings::kc, "proportional gain on the contour error, V/mm")
+        .def_readwrite("ki", &CrossCoupledSettings::ki, "integral gain, V/(mm s)")
+        .def("validate", &CrossCoupledSettings::validate, "Raise CoreError naming a bad gain.");
+
+    py::class_<CrossCoupledController, Controller, std::shared_ptr<CrossCoupledController>>(
         m, "CrossCoupledController",
         R"doc(Koren's cross-coupled controller (``ccc``): u = Kc eps + Ki sum(eps Ts), V.
 
 eps = (I - t t^T)(R - P) is the contour-error vector estimated with the unit commanded
-velocity t (mm).
-
-Parameters
-----------
-kc : float
-    Proportional gain, V/mm (>= 0).
-ki : float
-    Integral gain, V/(mm s) (>= 0).)doc");
-    ccc.def(py::init([](double kc, double ki) { return std::make_shared<CrossCoupledController>(CrossCoupledSettings{kc, ki}); }),
-            py::arg("kc") = CrossCoupledSettings{}.kc, py::arg("ki") = CrossCoupledSettings{}.ki)
-        .def_property_readonly("kc", [](const CrossCoupledController& c) { return c.settings().kc; }, "V/mm")
-        .def_property_readonly("ki", [](const CrossCoupledController& c) { return c.settings().ki; }, "V/(mm s)")
+velocity t (mm).)doc")
+        .def(py::init<CrossCoupledSettings>(), py::arg("settings") = CrossCoupledSettings{})
+        .def_property_readonly("settings", &CrossCoupledController::settings)
         .def_property_readonly("integrator", [](const CrossCoupledController& c) { return to_numpy(c.integrator()); },
                                "integrated contour error sum(eps Ts), mm s");
-    add_step_methods(ccc);
 
-    auto rhc = py::class_<RhcController, Controller, std::shared_ptr<RhcController>>(
-        m, "RhcController",
-        R"doc(Receding-horizon LQ contouring controller (DESIGN.md section 5), q = 1..6 axes.
+    py::class_<RhcSettings>(m, "RhcSettings",
+                            R"doc(Tuning of the receding-horizon controller: the one source of its defaults and
+their validation (docs/design.md section 5). Keyword arguments override the defaults.
 
-Minimises eps(k+N)^T S eps(k+N) + sum_{i=k}^{k+N-1} [eps(i)^T Q eps(i) + u(i)^T R u(i)]
-over the first-order design models with the P loops closed, and applies u(k).
-
-Parameters
-----------
+Fields
+------
 horizon : int
-    N, control steps (>= 1).
+    N, control steps (1 .. RhcSettings.max_horizon).
 q, s : float
     Stage and terminal contour-error weights Q and S, 1/mm^2 (>= 0).
+lag : float
+    Lag (tangential) error weight L, stage and terminal, 1/mm^2 (>= 0).
 r : float
-    Control-effort weight R, 1/V^2 (> 0), on every axis.
+    Control-effort weight R, 1/V^2 (> 0), on every axis; r_axis per axis (or None).
+integral : float
+    Weight W of the integrated contour error z (mm s), 1/(mm^2 s^2); 0 turns integral action off.
 estimator : {"reference", "foot"}
     Contour-error linearisation: the reference point and its tangent (the paper's) or the
     foot point of the measured position, carried along the reference over the horizon.
-integral : float
-    Weight W of the integrated contour error z (mm s), 1/(mm^2 s^2); 0 turns integral action off.
-r_axis : sequence of float, optional
-    Per-axis R, 1/V^2 (overrides ``r``; one entry per machine axis).)doc");
-    rhc.def(py::init([](int horizon, double q, double s, double r, const std::string& estimator, double integral,
-                        std::optional<std::vector<double>> r_axis) {
-                RhcSettings st;
-                st.horizon = horizon;
-                st.q = q;
-                st.s = s;
-                st.r = r;
-                st.estimator = parse_estimator(estimator);
-                st.integral = integral;
-                if (r_axis) {
-                    if (r_axis->size() > static_cast<std::size_t>(kMaxAxes)) throw Error("rhc: r_axis has more than 6 entries");
-                    st.r_axis.resize(static_cast<int>(r_axis->size()));
-                    for (std::size_t i = 0; i < r_axis->size(); ++i) st.r_axis[static_cast<int>(i)] = (*r_axis)[i];
-                }
-                return std::make_shared<RhcController>(st);
-            }),
-            py::arg("horizon") = RhcSettings{}.horizon, py::arg("q") = RhcSettings{}.q, py::arg("s") = RhcSettings{}.s,
-            py::arg("r") = RhcSettings{}.r, py::arg("estimator") = "foot", py::arg("integral") = 0.0,
-            py::arg("r_axis") = py::none())
-        .def_property_readonly("q", [](const RhcController& c) { return c.settings().q; }, "stage weight Q, 1/mm^2")
-        .def_property_readonly("s", [](const RhcController& c) { return c.settings().s; }, "terminal weight S, 1/mm^2")
-        .def_property_readonly("r", [](const RhcController& c) { return c.settings().r; }, "effort weight R, 1/V^2")
-        .def_property_readonly("integral", [](const RhcController& c) { return c.settings().integral; },
-                               "integral weight W, 1/(mm^2 s^2)")
-        .def_property_readonly("estimator", [](const RhcController& c) { return to_string(c.settings().estimator); })
-        .def_property_readonly("needs_foot", &RhcController::needs_foot)
+feedforward : bool
+    Base loop P plus velocity feedforward (True) or P alone (the paper's).)doc")
+        .def(py::init(&make_rhc_settings))
+        .def_readwrite("horizon", &RhcSettings::horizon)
+        .def_readwrite("q", &RhcSettings::q)
+        .def_readwrite("s", &RhcSettings::s)
+        .def_readwrite("lag", &RhcSettings::lag)
+        .def_readwrite("r", &RhcSettings::r)
+        .def_readwrite("integral", &RhcSettings::integral)
+        .def_readwrite("feedforward", &RhcSettings::feedforward)
+        .def_property(
+            "estimator", [](const RhcSettings& st) { return to_string(st.estimator); },
+            [](RhcSettings& st, const std::string& text) { st.estimator = parse_estimator(text); })
+        .def_property(
+            "r_axis",
+            [](const RhcSettings& st) -> py::object {
+                if (st.r_axis.size() == 0) return py::none();
+                return to_numpy(st.r_axis);
+            },
+            [](RhcSettings& st, py::object value) {
+                py::kwargs k;
+                k["r_axis"] = value;
+                st.r_axis = make_rhc_settings(k).r_axis;
+            })
+        .def_property_readonly_static("max_horizon", [](py::object) { return RhcSettings::kMaxHorizon; })
+        .def("validate", &RhcSettings::validate, "Raise CoreError naming the bad field and its range.")
+        .def("__repr__", [](const RhcSettings& st) {
+            return "RhcSettings(horizon=" + std::to_string(st.horizon) + ", q=" + std::to_string(st.q) +
+                   ", s=" + std::to_string(st.s) + ", lag=" + std::to_string(st.lag) + ", r=" + std::to_string(st.r) +
+                   ", integral=" + std::to_string(st.integral) + ", estimator='" + to_string(st.estimator) +
+                   "', feedforward=" + (st.feedforward ? "True" : "False") + ")";
+        });
+
+    py::class_<RhcController, Controller, std::shared_ptr<RhcController>>(
+        m, "RhcController",
+        R"doc(Receding-horizon LQ contouring controller (docs/design.md section 5), 1 to 6 axes.
+
+Minimises the cost of rhc_cost.hpp (contour error Q, S; lag error L; integrated contour
+error W; effort R) over the first-order design models with the base loops closed (P, or P
+plus velocity feedforward), and applies u(k), within the drives' command limits.)doc")
+        .def(py::init<RhcSettings>(), py::arg("settings"))
+        .def(py::init([](py::kwargs kwargs) { return std::make_shared<RhcController>(make_rhc_settings(kwargs)); }),
+             "With the settings' fields as keyword arguments (RhcSettings(**kwargs)).")
+        .def_property_readonly("settings", &RhcController::settings)
         .def_property_readonly("states", &RhcController::states, "model states after reset(): 2q, or 3q with integral action")
+        .def_property_readonly("limited_steps", &RhcController::limited_steps,
+                               "steps in which a command limit made the box-constrained solve act")
         .def_property_readonly(
             "closed_loop_a", [](const RhcController& c) { return matrix_to_numpy(c.closed_loop_a()); },
             "Abar = A - B Kp_sel (2q x 2q), states [p_1 v_1 ... p_q v_q] in mm and mm/s, after reset()")
@@ -313,5 +364,4 @@ r_axis : sequence of float, optional
                                "integrated contour error z the next step starts from, mm s")
         .def_property_readonly("last_estimate", [](const RhcController& c) { return to_numpy(c.last_estimate()); },
                                "contour-error estimate at the last step, mm");
-    add_step_methods(rhc);
 }

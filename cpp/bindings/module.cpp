@@ -53,12 +53,21 @@ Path path_from_columns(const py::array_t<std::int8_t, py::array::c_style | py::a
             }
         } else if (kind == 0 || kind == 1) {
             segments.push_back(Segment::make_line(a, b));
+            if (kind == 0) segments.back().role = MotionRole::rapid;
         } else {
             segments.push_back(Segment::make_line(a, a));  // dwell or stop: stands still
+            segments.back().role = MotionRole::still;
         }
     }
     return Path(std::move(segments));
 }
+
+// What Simulation.run returns: SimulationOutput's arrays, owned by numpy.
+struct ChunkOutput {
+    SimulationStatus status;
+    DoubleArray position, velocity, command, contour_error, foot_arc;
+    IntArray foot_segment;
+};
 
 template <class F>
 DoubleArray evaluate(const Path& path, const IntArray& segment, const DoubleArray& s, F&& f) {
@@ -148,7 +157,11 @@ PYBIND11_MODULE(_core, m) {
         .def_readwrite("design", &AxisConfig::design)
         .def_readwrite("encoder_resolution_mm", &AxisConfig::encoder_resolution_mm)
         .def_readwrite("command_limit_v", &AxisConfig::command_limit_v)
-        .def_readwrite("noise_std_mm", &AxisConfig::noise_std_mm);
+        .def_readwrite("noise_std_mm", &AxisConfig::noise_std_mm)
+        .def_readwrite("ferror_mm", &AxisConfig::ferror_mm, "following-error limit at ferror_speed_mm_s, mm (0: none)")
+        .def_readwrite("min_ferror_mm", &AxisConfig::min_ferror_mm, "following-error limit at standstill, mm")
+        .def_readwrite("ferror_speed_mm_s", &AxisConfig::ferror_speed_mm_s,
+                       "speed ferror_mm applies at, mm/s (0: ferror_mm at every speed)");
 
     py::class_<MachineModel>(m, "MachineModel", "A machine as the simulation sees it.")
         .def(py::init<>())
@@ -157,7 +170,14 @@ PYBIND11_MODULE(_core, m) {
         .def_readwrite("substep", &MachineModel::substep, "longest RK4 sub-step, s")
         .def_readwrite("seed", &MachineModel::seed)
         .def("validate", &MachineModel::validate)
-        .def_property_readonly("substeps", &MachineModel::substeps);
+        .def_property_readonly("substeps", &MachineModel::substeps)
+        .def_property_readonly("lag_time_constant", &MachineModel::lag_time_constant,
+                               "time constant of the slowest P loop, 1 / min(Kp kv), s");
+
+    py::enum_<MotionRole>(m, "MotionRole", "What a segment's block does: feed (G1-G3), rapid (G0), still.")
+        .value("feed", MotionRole::feed)
+        .value("rapid", MotionRole::rapid)
+        .value("still", MotionRole::still);
 
     py::class_<Segment>(m, "Segment", "One exact path segment, parametrised by arc length (mm).")
         .def_static("line", &Segment::make_line, py::arg("start"), py::arg("end"))
@@ -170,9 +190,12 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("radius", &Segment::radius, "mm")
         .def_readonly("sweep", &Segment::sweep, "signed swept angle, rad")
         .def_readonly("rise", &Segment::rise, "mm along the normal")
+        .def_readwrite("role", &Segment::role)
         .def("point", &Segment::point, py::arg("s"))
         .def("tangent", &Segment::tangent, py::arg("s"))
-        .def("closest", &Segment::closest, py::arg("p"), py::arg("s_hint") = 0.0);
+        .def("closest", &Segment::closest, py::arg("p"), py::arg("s_hint") = 0.0)
+        .def("closest_in", &Segment::closest_in, py::arg("p"), py::arg("s_lo"), py::arg("s_hi"),
+             "Arc length (mm) of the nearest point to p with arc length in [s_lo, s_hi]; the earliest on ties.");
 
     py::class_<FootPoint>(m, "FootPoint", "Nearest path point: segment, arc length in it (mm), point, distance (mm).")
         .def_readonly("segment", &FootPoint::segment)
@@ -210,21 +233,71 @@ PYBIND11_MODULE(_core, m) {
             py::arg("segment"), py::arg("s"), "Unit tangents (n, 3) at arc lengths s within the given segments.")
         .def("nearest", &Path::nearest, py::arg("p"), py::arg("hint_segment") = 0, py::arg("hint_s") = 0.0,
              py::arg("window_mm") = 2.0, "Nearest path point to p, searched locally around the hint.")
-        .def("track", &Path::track, py::arg("p"), py::arg("previous"), py::arg("reference_segment"),
-             py::arg("reference_arc"), py::arg("window_mm") = 2.0,
-             "Foot point of a moving point: nearest() from the previous foot, re-seeded from the reference.");
+        .def(
+            "nearest_on_stretch",
+            [](const Path& path, const Vector3& p, int from_segment, double from_s, int to_segment, double to_s,
+               bool feed_only) {
+                if (path.size() == 0) throw Error("path: empty");
+                for (int seg : {from_segment, to_segment})
+                    if (seg < 0 || seg >= path.size()) throw Error("path: segment index out of range");
+                const RoleMask roles = feed_only ? role_bit(MotionRole::feed) | role_bit(MotionRole::still) : kAllRoles;
+                return path.nearest_on_stretch(p, {from_segment, from_s}, {to_segment, to_s}, roles);
+            },
+            py::arg("p"), py::arg("from_segment"), py::arg("from_s"), py::arg("to_segment"), py::arg("to_s"),
+            py::arg("feed_only") = false,
+            "Exact nearest point to p on the stretch from (from_segment, from_s) to (to_segment, to_s),\n"
+            "rapids left out with feed_only; the earliest of equally near points.")
+        .def(
+            "effective_role", [](const Path& p, int i) {
+                if (i < 0 || i >= p.size()) throw Error("path: segment index out of range");
+                return p.effective_role(i);
+            },
+            py::arg("segment"), "The segment's role, a still one's that of the last moving one before it.")
+        .def_property_readonly("offsets", [](const Path& p) {
+            DoubleArray out(static_cast<py::ssize_t>(p.offsets().size()));
+            std::copy(p.offsets().begin(), p.offsets().end(), out.mutable_data());
+            return out;
+        }, "arc length from the path start to every segment's start and to the end (size + 1), mm");
 
-    py::class_<Controller, std::shared_ptr<Controller>>(m, "Controller", "A contouring controller.")
-        .def_property_readonly("name", &Controller::name)
-        .def_property_readonly("horizon", &Controller::horizon);
+    py::class_<FootTracker>(m, "FootTracker",
+                            "The foot point of a moving tool on the stretch of path it can be on (docs/design.md section 4).")
+        .def(py::init([](std::shared_ptr<const Path> path, int lag_window_steps) {
+                 return FootTracker(path.get(), lag_window_steps);
+             }),
+             py::arg("path"), py::arg("lag_window_steps"), py::keep_alive<1, 2>())
+        .def("reset", &FootTracker::reset, py::arg("first_segment") = 0, py::arg("first_arc") = 0.0)
+        .def("update", &FootTracker::update, py::arg("p"), py::arg("reference_segment"), py::arg("reference_arc"),
+             py::return_value_policy::copy, "The foot point of p (mm) for the reference at this location; one call per step.")
+        .def_property_readonly("foot", &FootTracker::foot, py::return_value_policy::copy);
+
     bind_controllers(m);
 
-    py::class_<SimulationStatus>(m, "SimulationStatus")
-        .def_readonly("diverged", &SimulationStatus::diverged)
+    py::enum_<SimulationFault>(m, "SimulationFault", "Why a run stopped early.")
+        .value("none", SimulationFault::none)
+        .value("non_finite", SimulationFault::non_finite)
+        .value("diverged", SimulationFault::diverged)
+        .value("following_error", SimulationFault::following_error);
+
+    py::class_<SimulationStatus>(m, "SimulationStatus", "How a run() call ended.")
+        .def_readonly("diverged", &SimulationStatus::diverged, "stopped by a fault")
+        .def_readonly("fault", &SimulationStatus::fault)
         .def_readonly("step", &SimulationStatus::step)
         .def_readonly("time_s", &SimulationStatus::time_s)
+        .def_readonly("axis", &SimulationStatus::axis, "axis index at fault, -1 for none")
+        .def_readonly("value", &SimulationStatus::value, "the measured error at the fault, mm")
+        .def_readonly("limit", &SimulationStatus::limit, "the limit it passed, mm")
         .def_readonly("reason", &SimulationStatus::reason)
         .def_readonly("steps_done", &SimulationStatus::steps_done);
+
+    py::class_<ChunkOutput>(m, "SimulationChunk",
+                            "One run() call's results: status and per-step arrays (rows past status.steps_done are unset).")
+        .def_readonly("status", &ChunkOutput::status)
+        .def_readonly("position", &ChunkOutput::position, "(n, q) true axis positions, mm")
+        .def_readonly("velocity", &ChunkOutput::velocity, "(n, q) true axis velocities, mm/s")
+        .def_readonly("command", &ChunkOutput::command, "(n, q) velocity commands applied, V")
+        .def_readonly("contour_error", &ChunkOutput::contour_error, "(n,) distance to the foot point, mm")
+        .def_readonly("foot_segment", &ChunkOutput::foot_segment, "(n,) the true position's foot point: segment")
+        .def_readonly("foot_arc", &ChunkOutput::foot_arc, "(n,) and arc length within it, mm");
 
     py::class_<Simulation>(m, "Simulation", "The fixed-rate simulation of a machine under a controller along a path.")
         .def(py::init<MachineModel, std::shared_ptr<const Path>, std::shared_ptr<Controller>, const Vector3&>(),
@@ -236,23 +309,30 @@ PYBIND11_MODULE(_core, m) {
         .def_property_readonly("steps_done", &Simulation::steps_done)
         .def_property_readonly("time", &Simulation::time, "simulated time, s")
         .def_readwrite("divergence_bound_mm", &Simulation::divergence_bound_mm)
+        .def_property_readonly("lag_window_steps", &Simulation::lag_window_steps,
+                               "steps of reference history that bound the foot point's stretch")
         .def(
             "run",
             [](Simulation& sim, const Eigen::Ref<const RowMatrix>& reference, const Eigen::Ref<const RowMatrix>& tangent,
                const Eigen::Ref<const Eigen::VectorXi>& segment, const Eigen::Ref<const Eigen::VectorXd>& arc, long n) {
+                if (n < 0) throw Error("simulation: negative step count");
                 const py::ssize_t q = sim.machine().axis_count();
-                DoubleArray position({py::ssize_t(n), q}), velocity({py::ssize_t(n), q}), command({py::ssize_t(n), q});
-                DoubleArray contour(n);
-                SimulationOutput out{position.mutable_data(), velocity.mutable_data(), command.mutable_data(),
-                                     contour.mutable_data()};
-                SimulationStatus status;
+                ChunkOutput c;
+                c.position = DoubleArray({py::ssize_t(n), q});
+                c.velocity = DoubleArray({py::ssize_t(n), q});
+                c.command = DoubleArray({py::ssize_t(n), q});
+                c.contour_error = DoubleArray(n);
+                c.foot_segment = IntArray(n);
+                c.foot_arc = DoubleArray(n);
+                SimulationOutput out{c.position.mutable_data(), c.velocity.mutable_data(), c.command.mutable_data(),
+                                     c.contour_error.mutable_data(), c.foot_segment.mutable_data(),
+                                     c.foot_arc.mutable_data()};
                 {
                     py::gil_scoped_release release;
-                    status = sim.run(reference, tangent, segment, arc, n, out);
+                    c.status = sim.run(reference, tangent, segment, arc, n, out);
                 }
-                return py::make_tuple(status, position, velocity, command, contour);
+                return c;
             },
             py::arg("reference"), py::arg("tangent"), py::arg("segment"), py::arg("arc"), py::arg("n"),
-            "Run n steps on a chunk of samples (n + horizon rows). Returns (status, position (n, q) mm,\n"
-            "velocity (n, q) mm/s, command (n, q) V, contour_error (n,) mm); rows past status.steps_done are unset.");
+            "Run n steps on a chunk of samples (n + horizon rows); returns a SimulationChunk.");
 }

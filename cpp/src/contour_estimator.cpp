@@ -55,7 +55,8 @@ void FootCarrier::locate(const Path& path, int reference_segment, double referen
 }
 
 void FootCarrier::carry(const Path& path, const int* reference_segment, const double* reference_s, int rows,
-                        const AxisCoordinates& coords, const double* fallback, double* point, double* tangent) {
+                        const AxisCoordinates& coords, const double* fallback, double* point, double* tangent,
+                        double* lag) {
     const std::vector<double>& offsets = path.offsets();
     const std::vector<Segment>& segments = path.segments();
     const int q = static_cast<int>(coords.size());
@@ -68,7 +69,8 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
         }
     Segment::AngleCache angle;
     for (int i = 0; i < rows; ++i) {
-        const double target = offsets[static_cast<std::size_t>(reference_segment[i])] + reference_s[i] - lag_;
+        const double reference_arc = offsets[static_cast<std::size_t>(reference_segment[i])] + reference_s[i];
+        const double target = reference_arc - lag_;
         int seg = hint_;
         double s = 0;
         const std::size_t h = static_cast<std::size_t>(hint_);
@@ -79,6 +81,7 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
             path.locate(target, hint_, seg, s);
             hint_ = seg;
         }
+        lag[i] = reference_arc - (offsets[static_cast<std::size_t>(seg)] + s);
         Vector3 p, t;
         segments[static_cast<std::size_t>(seg)].point_tangent(s, p, t, &angle);
         double* pi = point + i * q;

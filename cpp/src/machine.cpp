@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include "contourlab/error.hpp"
 #include "contourlab/types.hpp"
@@ -12,6 +13,12 @@ namespace contourlab {
 
 int MachineModel::substeps() const {
     return std::max(1, static_cast<int>(std::ceil(ts / substep - 1e-9)));
+}
+
+double MachineModel::lag_time_constant() const {
+    double slowest = std::numeric_limits<double>::infinity();
+    for (const AxisConfig& axis : axes) slowest = std::min(slowest, axis.kp * axis.plant.kv);
+    return slowest > 0 ? 1.0 / slowest : std::numeric_limits<double>::infinity();
 }
 
 void MachineModel::validate() const {
@@ -35,6 +42,9 @@ void MachineModel::validate() const {
         if (!(axis.command_limit_v >= 0) || !std::isfinite(axis.command_limit_v))
             throw Error(where + "command_limit_v must be >= 0 (0: no limit)");
         if (!(axis.noise_std_mm >= 0) || !std::isfinite(axis.noise_std_mm)) throw Error(where + "noise_std_mm must be >= 0");
+        for (auto [value, name] : {std::pair{axis.ferror_mm, "ferror_mm"}, {axis.min_ferror_mm, "min_ferror_mm"},
+                                   {axis.ferror_speed_mm_s, "ferror_speed_mm_s"}})
+            if (!(value >= 0) || !std::isfinite(value)) throw Error(where + name + " must be a finite number >= 0");
     }
 }
 

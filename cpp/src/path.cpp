@@ -206,6 +206,13 @@ Path::Path(std::vector<Segment> segments) : segments_(std::move(segments)) {
     cumulative_.resize(segments_.size() + 1);
     cumulative_[0] = 0;
     for (std::size_t i = 0; i < segments_.size(); ++i) cumulative_[i + 1] = cumulative_[i] + segments_[i].length;
+    effective_role_.resize(segments_.size());
+    MotionRole last = MotionRole::feed;
+    for (std::size_t i = 0; i < segments_.size(); ++i) {
+        if (segments_[i].role != MotionRole::still) last = segments_[i].role;
+        effective_role_[i] = last;
+    }
+    build_index();
 }
 
 FootPoint Path::nearest(const Vector3& p, int hint_segment, double hint_s, double window_mm) const {
@@ -279,16 +286,251 @@ void Path::locate(double arc_mm, int hint_segment, int& segment, double& s) cons
     s = std::clamp(arc_mm - cumulative_[static_cast<std::size_t>(i)], 0.0, seg.length);
 }
 
-FootPoint Path::track(const Vector3& p, const FootPoint& previous, int reference_segment, double reference_arc,
-                      double window_mm) const {
-    constexpr double kTieMm = 1e-9;
-    FootPoint foot = nearest(p, previous.segment, previous.s, window_mm);
-    if (reference_segment != foot.segment && !segments_.empty()) {
-        const FootPoint seeded = nearest(p, reference_segment, reference_arc, window_mm);
-        const bool later = seeded.segment > foot.segment || (seeded.segment == foot.segment && seeded.s > foot.s);
-        if (seeded.distance < foot.distance || (later && seeded.distance <= foot.distance + kTieMm)) foot = seeded;
+namespace {
+
+constexpr double kPi = 3.141592653589793238462643383279;
+// Distances within this of each other are equal: the earliest point wins (mm).
+constexpr double kTieMm = 1e-9;
+
+// |x| reduced to [0, pi]: the angle between two directions x apart.
+double angular_distance(double x) { return std::abs(std::remainder(x, kTwoPi)); }
+
+float round_down(double x) {
+    float f = static_cast<float>(x);
+    if (static_cast<double>(f) > x) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+    return f;
+}
+float round_up(double x) {
+    float f = static_cast<float>(x);
+    if (static_cast<double>(f) < x) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+    return f;
+}
+
+}  // namespace
+
+void Segment::bounds(Vector3& lo, Vector3& hi) const {
+    lo = start.cwiseMin(end);
+    hi = start.cwiseMax(end);
+    if (kind != SegmentKind::arc || length <= 0) return;
+    // Within its largest radius of the centre in its plane, and between the start's and the
+    // end's coordinates along the normal (the rise is linear in the angle).
+    const double r = radius + std::max(0.0, radius_change);
+    for (int c = 0; c < 3; ++c) {
+        if (normal[c] != 0.0) continue;
+        lo[c] = std::min(lo[c], center[c] - r);
+        hi[c] = std::max(hi[c], center[c] + r);
     }
-    return foot;
+}
+
+double Segment::closest_in(const Vector3& p, double s_lo, double s_hi) const {
+    if (length <= 0) return 0;
+    const double lo = std::clamp(s_lo, 0.0, length), hi = std::clamp(s_hi, lo, length);
+    if (kind == SegmentKind::line) return std::clamp((p - start).dot(direction), lo, hi);
+    // Arcs in progress angle theta = |sweep| s / length (increasing along the segment): the
+    // arc point at theta has the plane angle sense * theta.
+    const double total = std::abs(sweep);
+    const double per_rad = length / total;  // mm of arc length per rad of progress
+    const double theta_a = lo / per_rad, theta_b = hi / per_rad;
+    const Vector3 d = p - center;
+    const double x = d.dot(u), y = d.dot(w), h = d.dot(normal);
+    const double rho = std::hypot(x, y);
+    const double sense = sweep > 0 ? 1.0 : -1.0;
+    const double beta = sense * std::atan2(y, x);  // p's direction as a progress angle
+    if (rise == 0.0 && radius_change == 0.0) {
+        if (rho == 0.0) return lo;  // on the axis: every point is as near
+        // The distance grows with the angle between p's direction and the point's: the
+        // earliest angle in range that points at p is nearest, else the nearer end.
+        const double theta = beta + kTwoPi * std::ceil((theta_a - beta) / kTwoPi);
+        if (theta <= theta_b) return std::clamp(theta * per_rad, lo, hi);
+        return angular_distance(theta_b - beta) < angular_distance(theta_a - beta) ? hi : lo;
+    }
+    // Helical (and spiral) arcs. The squared distance at theta is, for a constant radius r,
+    //   g = r^2 + rho^2 - 2 r rho cos(theta - beta) + (c theta - h)^2,  c = rise / total,
+    // and g'/2 = F = r rho sin(theta - beta) + c (c theta - h) increases wherever
+    // cos(theta - beta) > -c^2 / (r rho). In the turn window |theta - beta - 2 pi m| <= pi
+    // that is a central interval, outside which F decreases: the window's only interior
+    // minimum is F's root in the central interval (a root outside it is a maximum). So the
+    // candidates are those roots and the ends of the windows and of the range.
+    const double c = rise / total;
+    const double dr = radius_change / total;  // mm of radius per rad
+    auto distance2 = [&](double theta) { return (point(theta * per_rad) - p).squaredNorm(); };
+    double best_theta = theta_a, best = distance2(theta_a);
+    auto consider = [&](double theta) {
+        theta = std::clamp(theta, theta_a, theta_b);
+        const double g = distance2(theta);
+        if (g < best) {
+            best = g;
+            best_theta = theta;
+        }
+    };
+    consider(theta_b);
+    if (rho > 0.0) {
+        const double m_first = std::ceil((theta_a - kPi - beta) / kTwoPi);
+        const double m_last = std::floor((theta_b + kPi - beta) / kTwoPi);
+        for (double m = m_first; m <= m_last; m += 1.0) {
+            const double centre = beta + kTwoPi * m;
+            const double window_lo = std::max(theta_a, centre - kPi), window_hi = std::min(theta_b, centre + kPi);
+            if (window_lo > window_hi) continue;
+            consider(window_lo);
+            consider(window_hi);
+            const double r = radius + dr * std::clamp(centre, 0.0, total);
+            const double ratio = c * c / (r * rho);
+            const double half = ratio >= 1.0 ? kPi : std::acos(-ratio);
+            double a = std::max(window_lo, centre - half), b = std::min(window_hi, centre + half);
+            auto F = [&](double theta) { return r * rho * std::sin(theta - beta) + c * (c * theta - h); };
+            if (!(a < b) || F(a) >= 0.0 || F(b) <= 0.0) continue;  // no interior minimum
+            // Safeguarded Newton on the increasing F: a bisection step whenever Newton leaves
+            // the bracket.
+            double theta = std::clamp(centre, a, b);
+            for (int it = 0; it < 100; ++it) {
+                const double f = F(theta);
+                if (f < 0) a = theta; else b = theta;
+                const double slope = r * rho * std::cos(theta - beta) + c * c;
+                double next = slope > 0 ? theta - f / slope : 0.5 * (a + b);
+                if (!(next > a && next < b)) next = 0.5 * (a + b);
+                const bool done = std::abs(next - theta) <= 1e-15 * std::max(1.0, std::abs(theta));
+                theta = next;
+                if (done || b - a <= 1e-15 * std::max(1.0, std::abs(theta))) break;
+            }
+            if (radius_change != 0.0) {
+                // The radius changes along a spiral: polish with Newton on the exact distance.
+                for (int it = 0; it < 8; ++it) {
+                    const double phi = sense * theta, rr = radius + dr * theta;
+                    const double cs = std::cos(phi), sn = std::sin(phi);
+                    const double ex = rr * cs - x, ey = rr * sn - y, ez = c * theta - h;
+                    const double dex = dr * cs - sense * rr * sn, dey = dr * sn + sense * rr * cs;
+                    const double ddex = -2 * sense * dr * sn - rr * cs, ddey = 2 * sense * dr * cs - rr * sn;
+                    const double g1 = ex * dex + ey * dey + ez * c;
+                    double g2 = dex * dex + ex * ddex + dey * dey + ey * ddey + c * c;
+                    if (!(g2 > 0)) g2 = dex * dex + dey * dey + c * c;
+                    const double step = g1 / g2;
+                    theta = std::clamp(theta - step, window_lo, window_hi);
+                    if (std::abs(step) < 1e-15) break;
+                }
+            }
+            consider(theta);
+        }
+    }
+    return std::clamp(best_theta * per_rad, lo, hi);
+}
+
+void Path::build_index() {
+    const int n = size();
+    int leaves = std::max(1, (n + kLeafSegments - 1) / kLeafSegments);
+    leaves_ = 1;
+    while (leaves_ < leaves) leaves_ <<= 1;
+    const float inf = std::numeric_limits<float>::infinity();
+    const Box empty{{inf, inf, inf}, {-inf, -inf, -inf}, 0u};
+    boxes_.assign(static_cast<std::size_t>(2 * leaves_), empty);
+    auto merge = [](Box& into, const Box& b) {
+        for (int c = 0; c < 3; ++c) {
+            into.lo[c] = std::min(into.lo[c], b.lo[c]);
+            into.hi[c] = std::max(into.hi[c], b.hi[c]);
+        }
+        into.roles |= b.roles;
+    };
+    for (int i = 0; i < n; ++i) {
+        const Segment& seg = segments_[static_cast<std::size_t>(i)];
+        Vector3 lo, hi;
+        seg.bounds(lo, hi);
+        const Box b{{round_down(lo[0]), round_down(lo[1]), round_down(lo[2])},
+                    {round_up(hi[0]), round_up(hi[1]), round_up(hi[2])},
+                    role_bit(seg.role)};
+        merge(boxes_[static_cast<std::size_t>(leaves_ + i / kLeafSegments)], b);
+    }
+    for (int k = leaves_ - 1; k >= 1; --k) {
+        Box b = boxes_[static_cast<std::size_t>(2 * k)];
+        merge(b, boxes_[static_cast<std::size_t>(2 * k + 1)]);
+        boxes_[static_cast<std::size_t>(k)] = b;
+    }
+}
+
+double Path::box_distance2(const Box& box, const Vector3& p) {
+    double sum = 0;
+    for (int c = 0; c < 3; ++c) {
+        const double below = static_cast<double>(box.lo[c]) - p[c], above = p[c] - static_cast<double>(box.hi[c]);
+        const double d = std::max(0.0, std::max(below, above));
+        sum += d * d;
+    }
+    return sum;  // inf for an empty box
+}
+
+FootPoint Path::nearest_on_stretch(const Vector3& p, const PathLocation& from, const PathLocation& to,
+                                   RoleMask roles) const {
+    FootPoint best;
+    if (segments_.empty()) {
+        best.point = Vector3::Zero();
+        best.distance = p.norm();
+        return best;
+    }
+    best.distance = std::numeric_limits<double>::infinity();
+    double best_arc = best.distance;
+    auto consider = [&](int i, double lo, double hi) {
+        const Segment& seg = segments_[static_cast<std::size_t>(i)];
+        if (!(roles & role_bit(seg.role))) return;
+        // Every point of the segment is within its length of its start, so a segment whose
+        // start is farther than best + length cannot win (nor tie).
+        const double reach = best.distance + seg.length + kTieMm;
+        if ((p - seg.start).squaredNorm() > reach * reach * (1.0 + 1e-12)) return;
+        const double s = seg.closest_in(p, lo, hi);
+        const Vector3 q = seg.point(s);
+        const double dist = (q - p).norm();
+        const double arc = cumulative_[static_cast<std::size_t>(i)] + s;
+        if (dist < best.distance - kTieMm || (dist <= best.distance + kTieMm && arc < best_arc)) {
+            best.segment = i;
+            best.s = s;
+            best.point = q;
+            best.distance = dist;
+            best_arc = arc;
+        }
+    };
+    const int first = std::clamp(from.segment, 0, size() - 1), last = std::clamp(to.segment, 0, size() - 1);
+    if (first >= last) {
+        consider(last, first == last ? from.s : 0.0, to.s);
+    } else {
+        // The ends first: the foot's own neighbourhood usually gives the bound that prunes
+        // the rest.
+        consider(first, from.s, segments_[static_cast<std::size_t>(first)].length);
+        consider(last, 0.0, to.s);
+        const int lo = first + 1, hi = last - 1;
+        if (hi - lo < 2 * kLeafSegments) {
+            for (int i = lo; i <= hi; ++i) consider(i, 0.0, segments_[static_cast<std::size_t>(i)].length);
+        } else {
+            // Depth first, lower indices first, pruning boxes farther than the best so far.
+            struct Item {
+                int node, first_leaf, last_leaf;
+            };
+            Item stack[128];
+            int top = 0;
+            stack[top++] = {1, 0, leaves_ - 1};
+            const int leaf_lo = lo / kLeafSegments, leaf_hi = hi / kLeafSegments;
+            while (top > 0) {
+                const Item it = stack[--top];
+                if (it.last_leaf < leaf_lo || it.first_leaf > leaf_hi) continue;
+                const Box& box = boxes_[static_cast<std::size_t>(it.node)];
+                if (!(box.roles & roles)) continue;
+                const double bound = best.distance + kTieMm;
+                if (box_distance2(box, p) > bound * bound) continue;
+                if (it.node >= leaves_) {
+                    const int leaf = it.node - leaves_;
+                    const int i0 = std::max(lo, leaf * kLeafSegments), i1 = std::min(hi, leaf * kLeafSegments + kLeafSegments - 1);
+                    for (int i = i0; i <= i1; ++i) consider(i, 0.0, segments_[static_cast<std::size_t>(i)].length);
+                    continue;
+                }
+                const int mid = (it.first_leaf + it.last_leaf) / 2;
+                stack[top++] = {2 * it.node + 1, mid + 1, it.last_leaf};
+                stack[top++] = {2 * it.node, it.first_leaf, mid};
+            }
+        }
+    }
+    if (!std::isfinite(best.distance)) {
+        // No segment of the stretch has a wanted role: the stretch's end.
+        best.segment = last;
+        best.s = std::clamp(to.s, 0.0, segments_[static_cast<std::size_t>(last)].length);
+        best.point = segments_[static_cast<std::size_t>(last)].point(best.s);
+        best.distance = (best.point - p).norm();
+    }
+    return best;
 }
 
 }  // namespace contourlab

@@ -1,21 +1,20 @@
 #include "contourlab/rhc_controller.hpp"
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
 
 #include "contourlab/axis_model.hpp"
 #include "contourlab/error.hpp"
-#include "rhc_kernel.hpp"
+#include "rhc_block_kernel.hpp"
+#include "rhc_general_kernel.hpp"
+#include "small_solvers.hpp"
 
 namespace contourlab {
 
 namespace {
-// Longest horizon accepted: beyond it the per-step cost (linear in N) stops being a control
-// law anyone would run at 1 kHz, and a typo like 20000 should not silently take minutes.
-constexpr int kMaxHorizon = 10000;
-
 bool finite_nonnegative(double v) { return std::isfinite(v) && v >= 0; }
 }  // namespace
 
@@ -23,19 +22,23 @@ void RhcSettings::validate() const {
     if (horizon < 1 || horizon > kMaxHorizon)
         throw Error("rhc: horizon must be 1 to " + std::to_string(kMaxHorizon) + " control steps, got " +
                     std::to_string(horizon));
-    if (!finite_nonnegative(q)) throw Error("rhc: weight q must be a finite number >= 0, 1/mm^2");
-    if (!finite_nonnegative(s)) throw Error("rhc: weight s must be a finite number >= 0, 1/mm^2");
-    if (!(r > 0) || !std::isfinite(r)) throw Error("rhc: weight r must be a positive finite number, 1/V^2");
+    if (!finite_nonnegative(q)) throw Error("rhc: contour weight q must be a finite number >= 0, 1/mm^2");
+    if (!finite_nonnegative(s)) throw Error("rhc: terminal contour weight s must be a finite number >= 0, 1/mm^2");
+    if (!finite_nonnegative(lag)) throw Error("rhc: lag weight must be a finite number >= 0, 1/mm^2");
+    if (!(r > 0) || !std::isfinite(r)) throw Error("rhc: effort weight r must be a positive finite number, 1/V^2");
     for (int i = 0; i < r_axis.size(); ++i)
         if (!(r_axis[i] > 0) || !std::isfinite(r_axis[i]))
-            throw Error("rhc: per-axis weight r must be positive and finite on every axis, 1/V^2");
+            throw Error("rhc: per-axis effort weight r must be positive and finite on every axis, 1/V^2");
     if (!finite_nonnegative(integral)) throw Error("rhc: integral weight must be a finite number >= 0, 1/(mm^2 s^2)");
     // z(k+1) = z(k) + Ts eps(k) does not depend on u(k): with N = 1 the integrator would
     // be weighted but never acted on.
     if (integral > 0 && horizon < 2) throw Error("rhc: integral action needs a horizon of at least 2 control steps");
 }
 
-RhcController::RhcController(RhcSettings settings) : settings_(std::move(settings)) { settings_.validate(); }
+RhcController::RhcController(RhcSettings settings) : settings_(std::move(settings)) {
+    settings_.validate();
+    cost_ = settings_.cost();
+}
 
 RhcController::~RhcController() = default;
 
@@ -47,11 +50,11 @@ namespace {
 template <bool Integral>
 std::unique_ptr<detail::RhcKernelBase> make_kernel(const detail::RhcModel& model) {
     if constexpr (!Integral) {
-        if (model.q == 1) return std::make_unique<detail::RhcBlockKernel<1>>(model);
-        if (model.q == 2) return std::make_unique<detail::RhcBlockKernel<2>>(model);
-        if (model.q == 3) return std::make_unique<detail::RhcBlockKernel<3>>(model);
+        if (model.axes == 1) return std::make_unique<detail::RhcBlockKernel<1>>(model);
+        if (model.axes == 2) return std::make_unique<detail::RhcBlockKernel<2>>(model);
+        if (model.axes == 3) return std::make_unique<detail::RhcBlockKernel<3>>(model);
     }
-    switch (model.q) {
+    switch (model.axes) {
     case 2: return std::make_unique<detail::RhcKernel<2, Integral>>(model);
     case 3: return std::make_unique<detail::RhcKernel<3, Integral>>(model);
     default: return std::make_unique<detail::RhcKernel<Eigen::Dynamic, Integral>>(model);
@@ -62,13 +65,12 @@ std::unique_ptr<detail::RhcKernelBase> make_kernel(const detail::RhcModel& model
 detail::RhcModel sub_model(const detail::RhcModel& full, unsigned mask) {
     detail::RhcModel m = full;
     int q = 0;
-    for (int a = 0; a < full.q; ++a) q += (mask >> a) & 1u;
-    m.q = q;
+    for (int a = 0; a < full.axes; ++a) q += (mask >> a) & 1u;
+    m.axes = q;
     for (auto [dst, src] : {std::pair{&m.a11, &full.a11}, {&m.a12, &full.a12}, {&m.a21, &full.a21},
-                            {&m.a22, &full.a22}, {&m.bp, &full.bp}, {&m.bv, &full.bv}, {&m.kp, &full.kp},
-                            {&m.r, &full.r}}) {
+                            {&m.a22, &full.a22}, {&m.bp, &full.bp}, {&m.bv, &full.bv}, {&m.r, &full.r}}) {
         dst->resize(q);
-        for (int a = 0, j = 0; a < full.q; ++a)
+        for (int a = 0, j = 0; a < full.axes; ++a)
             if ((mask >> a) & 1u) (*dst)[j++] = (*src)[a];
     }
     return m;
@@ -78,35 +80,42 @@ detail::RhcModel sub_model(const detail::RhcModel& full, unsigned mask) {
 
 void RhcController::reset(const MachineModel& machine) {
     machine.validate();
-    q_ = machine.axis_count();
-    if (settings_.r_axis.size() != 0 && settings_.r_axis.size() != q_)
+    const int q = machine.axis_count();
+    if (settings_.r_axis.size() != 0 && settings_.r_axis.size() != q)
         throw Error("rhc: per-axis r has " + std::to_string(settings_.r_axis.size()) + " entries, the machine has " +
-                    std::to_string(q_) + " axes");
+                    std::to_string(q) + " axes");
+    n_axes_ = q;
     const bool integral = settings_.integral > 0;
-    nx_ = 2 * q_;
-    n_ = nx_ + (integral ? q_ : 0);
+    n_plant_states_ = 2 * q;
+    n_states_ = n_plant_states_ + (integral ? q : 0);
     ts_ = machine.ts;
 
     detail::RhcModel model;
-    model.q = q_;
+    model.axes = q;
     model.horizon = settings_.horizon;
     model.ts = ts_;
-    model.q_weight = settings_.q;
-    model.s_weight = settings_.s;
-    model.w_weight = settings_.integral;
-    for (AxisVector* v : {&model.a11, &model.a12, &model.a21, &model.a22, &model.bp, &model.bv, &model.kp, &model.r})
-        v->setZero(q_);
-    coords_.resize(q_);
-    kp_.resize(q_);
-    a_bar_.setZero(nx_, nx_);
-    b_.setZero(n_, q_);
-    for (int a = 0; a < q_; ++a) {
+    model.cost = cost_;
+    for (AxisVector* v : {&model.a11, &model.a12, &model.a21, &model.a22, &model.bp, &model.bv, &model.r})
+        v->setZero(q);
+    coords_.resize(q);
+    kp_.resize(q);
+    feedforward_gain_.setZero(q);
+    command_limit_.setZero(q);
+    limited_ = false;
+    a_bar_.setZero(n_plant_states_, n_plant_states_);
+    b_.setZero(n_states_, q);
+    for (int a = 0; a < q; ++a) {
         const AxisConfig& axis = machine.axes[static_cast<std::size_t>(a)];
         const DiscreteAxisModel d = discretise(axis.design, machine.ts);
         coords_[a] = axis.path_coordinate;
         kp_[a] = axis.kp;
+        if (settings_.feedforward) feedforward_gain_[a] = 1.0 / (machine.ts * axis.design.kv);
+        command_limit_[a] = axis.command_limit_v;
+        limited_ = limited_ || axis.command_limit_v > 0;
+        // The paper's per-axis order here ([p_a v_a] at rows 2a, 2a+1); the kernels take the
+        // by-kind order through the diagonals below. Closing the P loop, Vc = Kp (R - p) + ...,
+        // subtracts B Kp from the position column.
         const int p = 2 * a, v = p + 1;
-        // Closing the P loop, Vc = Kp (R - p) + u, subtracts B Kp from the position column.
         a_bar_(p, p) = 1.0 - d.bp * axis.kp;
         a_bar_(p, v) = d.pv;
         a_bar_(v, p) = -d.bv * axis.kp;
@@ -119,70 +128,99 @@ void RhcController::reset(const MachineModel& machine) {
         model.a22[a] = a_bar_(v, v);
         model.bp[a] = d.bp;
         model.bv[a] = d.bv;
-        model.kp[a] = axis.kp;
         model.r[a] = settings_.r_axis.size() ? settings_.r_axis[a] : settings_.r;
     }
-    const auto entries = static_cast<std::size_t>(settings_.horizon + 1) * static_cast<std::size_t>(q_);
-    rc_.assign(entries, 0.0);
-    t_.assign(entries, 0.0);
-    sub_reference_.assign(entries, 0.0);
-    sub_tangent_.assign(entries, 0.0);
-    sub_point_.assign(entries, 0.0);
-    for (AxisVector* v : {&sub_p_, &sub_v_, &sub_z_, &sub_u_}) v->setZero(q_);
-    z_.setZero(q_);
-    eps_now_.setZero(q_);
-    point_.setZero(q_);
-    tangent_.setZero(q_);
+    const auto stages = static_cast<std::size_t>(settings_.horizon + 1);
+    const auto entries = stages * static_cast<std::size_t>(q);
+    for (std::vector<double>* v : {&rc_, &t_, &target_, &base_, &offset_, &sub_tangent_, &sub_target_, &sub_base_,
+                                   &sub_offset_})
+        v->assign(entries, 0.0);
+    lag_.assign(stages, 0.0);
+    for (AxisVector* v : {&sub_p_, &sub_v_, &sub_z_, &sub_u_, &z_, &eps_now_, &point_, &tangent_, &held_tangent_})
+        v->setZero(q);
+    limited_steps_ = 0;
     // One kernel per group of axes that may be solved on its own (see compute()); beyond
     // three axes only the whole machine's.
-    full_mask_ = (1u << q_) - 1u;
+    full_mask_ = (1u << q) - 1u;
     kernels_.clear();
     kernels_.resize(full_mask_ + 1u);
-    for (unsigned mask = q_ <= kMaxSplitAxes ? 1u : full_mask_; mask <= full_mask_; ++mask) {
+    for (unsigned mask = q <= kMaxSplitAxes ? 1u : full_mask_; mask <= full_mask_; ++mask) {
         const detail::RhcModel m = sub_model(model, mask);
         kernels_[mask] = integral ? make_kernel<true>(m) : make_kernel<false>(m);
     }
 }
 
-const double* RhcController::stage_points(const ControlContext& ctx) {
+void RhcController::stage_points(const ControlContext& ctx) {
+    const int q = n_axes_;
     const int stages = settings_.horizon + 1;
     const bool foot = settings_.estimator == ContourEstimator::foot && ctx.path && ctx.foot && ctx.segment && ctx.arc &&
                       ctx.path->size() > 0;
-    auto store = [&](int i) {
-        for (int a = 0; a < q_; ++a) {
-            rc_[static_cast<std::size_t>(i * q_ + a)] = point_[a];
-            t_[static_cast<std::size_t>(i * q_ + a)] = tangent_[a];
-        }
-    };
     if (!foot) {
-        // Rc(i) = R(i): the reference rows serve as they are.
+        // Rc(i) = R(i), t(i) the unit commanded velocity; where the reference stands (a
+        // dwell, the end of a move) the last direction of motion is held, so that the
+        // whole following error does not suddenly count as contour error and kick the axes.
+        AxisVector hold = held_tangent_;
         for (int i = 0; i < stages; ++i) {
-            tangent_ = Eigen::Map<const AxisVector>(ctx.tangent + i * q_, q_);
+            tangent_ = Eigen::Map<const AxisVector>(ctx.tangent + i * q, q);
             normalise_tangent(tangent_);
-            for (int a = 0; a < q_; ++a) t_[static_cast<std::size_t>(i * q_ + a)] = tangent_[a];
+            if (tangent_.squaredNorm() > 0)
+                hold = tangent_;
+            else
+                tangent_ = hold;
+            if (i == 0) held_tangent_ = hold;  // for the next step's window
+            for (int a = 0; a < q; ++a) {
+                rc_[static_cast<std::size_t>(i * q + a)] = ctx.reference[i * q + a];
+                t_[static_cast<std::size_t>(i * q + a)] = tangent_[a];
+            }
+            lag_[static_cast<std::size_t>(i)] = 0.0;
         }
-        return ctx.reference;
+        return;
     }
     const Path& path = *ctx.path;
     path_point_in_axes(path, ctx.foot->segment, ctx.foot->s, coords_, ctx.reference, point_, tangent_);
-    store(0);
+    for (int a = 0; a < q; ++a) {
+        rc_[static_cast<std::size_t>(a)] = point_[a];
+        t_[static_cast<std::size_t>(a)] = tangent_[a];
+    }
     carrier_.start(path, ctx.segment[0], ctx.arc[0], ctx.foot->segment, ctx.foot->s);
-    carrier_.carry(path, ctx.segment + 1, ctx.arc + 1, stages - 1, coords_, ctx.reference + q_, rc_.data() + q_,
-                   t_.data() + q_);
-    return rc_.data();
+    lag_[0] = carrier_.lag_mm();
+    carrier_.carry(path, ctx.segment + 1, ctx.arc + 1, stages - 1, coords_, ctx.reference + q, rc_.data() + q,
+                   t_.data() + q, lag_.data() + 1);
+}
+
+void RhcController::stage_data(const ControlContext& ctx) {
+    const int q = n_axes_;
+    const int N = settings_.horizon;
+    const bool integral = n_states_ > n_plant_states_;
+    for (int i = 0; i <= N; ++i) {
+        const std::size_t row = static_cast<std::size_t>(i * q);
+        const Eigen::Map<const AxisVector> t(t_.data() + row, q), rc(rc_.data() + row, q);
+        Eigen::Map<AxisVector> tau(target_.data() + row, q);
+        weighted_target(cost_.stage(i == N), t, rc, lag_[static_cast<std::size_t>(i)], tau);
+        if (integral) {
+            Eigen::Map<AxisVector> d(offset_.data() + row, q);
+            d = rc - t * t.dot(rc);
+        }
+        if (i < N) {
+            // base(i) = Kp R(i) + f(i): the command the base loop would give if the axes were
+            // exactly on the reference, so that w(i) = B base(i).
+            const double* r = ctx.reference + row;
+            for (int a = 0; a < q; ++a)
+                base_[row + static_cast<std::size_t>(a)] = kp_[a] * r[a] + feedforward_gain_[a] * (r[q + a] - r[a]);
+        }
+    }
 }
 
 void RhcController::compute(const ControlContext& ctx, AxisVector& u) {
-    const bool integral = n_ > nx_;
-    detail::RhcStages stages;
-    stages.reference = ctx.reference;
-    stages.point = stage_points(ctx);
-    stages.tangent = t_.data();
+    const int q = n_axes_;
+    const bool integral = n_states_ > n_plant_states_;
+    stage_points(ctx);
+    stage_data(ctx);
 
     // The estimate at step k: for the integrator, and for whoever inspects the controller.
     const AxisVector& position = *ctx.position;
-    point_ = Eigen::Map<const AxisVector>(stages.point, q_);
-    tangent_ = Eigen::Map<const AxisVector>(stages.tangent, q_);
+    point_ = Eigen::Map<const AxisVector>(rc_.data(), q);
+    tangent_ = Eigen::Map<const AxisVector>(t_.data(), q);
     contour_estimate(point_, position, tangent_, eps_now_);
     if (integral) {
         // Keep z in the current normal space: its tangential part cannot be changed by any
@@ -190,56 +228,95 @@ void RhcController::compute(const ControlContext& ctx, AxisVector& u) {
         z_ -= tangent_ * tangent_.dot(z_);
     }
     // An axis whose tangent component is zero at every stage stands over the whole window.
-    // M = I - t t^T is then block diagonal between the moving and the standing axes, and so
-    // is every matrix of the problem (A, B, R, C^T Q C): the two groups are independent
-    // problems. The standing group's tangents are all zero, so its kernel reuses its
-    // factors; a planar contour on a three-axis mill costs a two-axis step.
+    // Every stage weight a I + b t t^T is then block diagonal between the moving and the
+    // standing axes, and so is every matrix of the problem (A, B, R): the two groups are
+    // independent problems. The standing group's tangents are all zero, so its kernel reuses
+    // its factors; a planar contour on a three-axis mill costs a two-axis step.
     unsigned moving = 0;
-    if (q_ <= kMaxSplitAxes) {
-        const double* t = stages.tangent;
-        for (int i = 0; i <= settings_.horizon; ++i, t += q_)
-            for (int a = 0; a < q_; ++a)
+    if (q <= kMaxSplitAxes) {
+        const double* t = t_.data();
+        for (int i = 0; i <= settings_.horizon; ++i, t += q)
+            for (int a = 0; a < q; ++a)
                 if (t[a] != 0.0) moving |= 1u << a;
     }
-    if (q_ > kMaxSplitAxes || moving == full_mask_ || moving == 0) {
-        kernels_[full_mask_]->solve(stages, position, *ctx.velocity, z_, u);
+    if (q > kMaxSplitAxes || moving == full_mask_ || moving == 0) {
+        solve_group(full_mask_, ctx, u);
     } else {
-        solve_group(moving, stages, ctx, u);
-        solve_group(full_mask_ & ~moving, stages, ctx, u);
+        solve_group(moving, ctx, u);
+        solve_group(full_mask_ & ~moving, ctx, u);
     }
+    // The correction adds to the P loops: Vc = Kp (R - p) + u, u = f(k) + the RHC's input.
+    for (int a = 0; a < q; ++a) u[a] += feedforward_gain_[a] * (ctx.reference[q + a] - ctx.reference[a]);
     if (integral) z_ += ts_ * eps_now_;
 }
 
-void RhcController::solve_group(unsigned mask, const detail::RhcStages& stages, const ControlContext& ctx,
-                                AxisVector& u) {
+void RhcController::solve_group(unsigned mask, const ControlContext& ctx, AxisVector& u) {
+    detail::RhcKernelBase& kernel = *kernels_[mask];
+    detail::RhcStages stages;
+    if (mask == full_mask_) {
+        stages.tangent = t_.data();
+        stages.target = target_.data();
+        stages.base = base_.data();
+        stages.offset = offset_.data();
+        kernel.solve(stages, *ctx.position, *ctx.velocity, z_, u);
+    } else {
+        int axes[kMaxAxes];
+        int m = 0;
+        for (int a = 0; a < n_axes_; ++a)
+            if ((mask >> a) & 1u) axes[m++] = a;
+        const int rows = settings_.horizon + 1;
+        for (int i = 0; i < rows; ++i)
+            for (int j = 0; j < m; ++j) {
+                const std::size_t from = static_cast<std::size_t>(i * n_axes_ + axes[j]);
+                const std::size_t to = static_cast<std::size_t>(i * m + j);
+                sub_tangent_[to] = t_[from];
+                sub_target_[to] = target_[from];
+                sub_base_[to] = base_[from];
+                sub_offset_[to] = offset_[from];
+            }
+        for (AxisVector* v : {&sub_p_, &sub_v_, &sub_z_, &sub_u_}) v->resize(m);
+        for (int j = 0; j < m; ++j) {
+            sub_p_[j] = (*ctx.position)[axes[j]];
+            sub_v_[j] = (*ctx.velocity)[axes[j]];
+            sub_z_[j] = z_[axes[j]];
+        }
+        stages.tangent = sub_tangent_.data();
+        stages.target = sub_target_.data();
+        stages.base = sub_base_.data();
+        stages.offset = sub_offset_.data();
+        kernel.solve(stages, sub_p_, sub_v_, sub_z_, sub_u_);
+        for (int j = 0; j < m; ++j) u[axes[j]] = sub_u_[j];
+    }
+    if (limited_) limit_command(mask, kernel, ctx, u);
+}
+
+void RhcController::limit_command(unsigned mask, const detail::RhcKernelBase& kernel, const ControlContext& ctx,
+                                  AxisVector& u) {
+    // Vc_a = base_a(0) - Kp_a p_a + u_a must stay within +-limit_a: a box on u. Its minimiser
+    // of the horizon cost, the later inputs left free, is the minimiser of the first
+    // stage's quadratic (u - u*)^T G_0 (u - u*): G_0 couples the axes, so an axis held at its
+    // limit moves the others to keep the tool on the path rather than each being clipped.
     int axes[kMaxAxes];
     int m = 0;
-    for (int a = 0; a < q_; ++a)
+    for (int a = 0; a < n_axes_; ++a)
         if ((mask >> a) & 1u) axes[m++] = a;
-    const int rows = settings_.horizon + 1;
-    for (int i = 0; i < rows; ++i)
-        for (int j = 0; j < m; ++j) {
-            const std::size_t from = static_cast<std::size_t>(i * q_ + axes[j]);
-            const std::size_t to = static_cast<std::size_t>(i * m + j);
-            sub_reference_[to] = stages.reference[from];
-            sub_tangent_[to] = stages.tangent[from];
-            sub_point_[to] = stages.point[from];
-        }
-    sub_p_.resize(m);
-    sub_v_.resize(m);
-    sub_z_.resize(m);
-    sub_u_.resize(m);
+    AxisVector lo(m), hi(m), unconstrained(m), limited(m);
+    bool outside = false;
     for (int j = 0; j < m; ++j) {
-        sub_p_[j] = (*ctx.position)[axes[j]];
-        sub_v_[j] = (*ctx.velocity)[axes[j]];
-        sub_z_[j] = z_[axes[j]];
+        const int a = axes[j];
+        const double inf = std::numeric_limits<double>::infinity();
+        const double loop = base_[static_cast<std::size_t>(a)] - kp_[a] * (*ctx.position)[a];
+        lo[j] = command_limit_[a] > 0 ? -command_limit_[a] - loop : -inf;
+        hi[j] = command_limit_[a] > 0 ? command_limit_[a] - loop : inf;
+        unconstrained[j] = u[a];
+        outside = outside || u[a] < lo[j] || u[a] > hi[j];
     }
-    detail::RhcStages sub;
-    sub.reference = sub_reference_.data();
-    sub.tangent = sub_tangent_.data();
-    sub.point = sub_point_.data();
-    kernels_[mask]->solve(sub, sub_p_, sub_v_, sub_z_, sub_u_);
-    for (int j = 0; j < m; ++j) u[axes[j]] = sub_u_[j];
+    if (!outside) return;
+    AxisMatrix g;
+    kernel.first_stage_hessian(g);
+    detail::box_constrained_minimum(g, unconstrained, lo, hi, limited);
+    for (int j = 0; j < m; ++j) u[axes[j]] = limited[j];
+    ++limited_steps_;
 }
 
 }  // namespace contourlab

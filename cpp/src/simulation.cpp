@@ -10,6 +10,18 @@
 
 namespace contourlab {
 
+namespace {
+
+// Lag window: eight P-loop time constants bring an axis's lag down by e^-8, and no sane
+// tool is further behind its command than that; at least ten steps, at most ten seconds
+// (a machine without P loops).
+int lag_window_steps_of(const MachineModel& machine) {
+    const double window_s = std::min(10.0, 8.0 * machine.lag_time_constant());
+    return std::max(10, static_cast<int>(std::ceil(window_s / machine.ts)));
+}
+
+}  // namespace
+
 Simulation::Simulation(MachineModel machine, std::shared_ptr<const Path> path, std::shared_ptr<Controller> controller,
                        const Vector3& fill)
     : machine_(std::move(machine)), path_(std::move(path)), controller_(std::move(controller)), fill_(fill) {
@@ -24,8 +36,16 @@ Simulation::Simulation(MachineModel machine, std::shared_ptr<const Path> path, s
     for (int i = 0; i < q_; ++i)
         linear_[static_cast<std::size_t>(i)] =
             period_map(machine_.axes[static_cast<std::size_t>(i)].plant, h_, substeps_, period_[static_cast<std::size_t>(i)]);
-    for (AxisVector* v : {&position_, &velocity_, &measured_position_, &measured_velocity_, &command_, &u_})
+    any_ferror_ = true;
+    for (const AxisConfig& axis : machine_.axes) any_ferror_ = any_ferror_ && axis.ferror_mm > 0;
+    for (AxisVector* v :
+         {&position_, &velocity_, &measured_position_, &measured_velocity_, &command_, &u_, &previous_reference_})
         v->setZero(q_);
+    if (path_) {
+        const int window = lag_window_steps_of(machine_);
+        true_feet_ = FootTracker(path_.get(), window);
+        measured_feet_ = FootTracker(path_.get(), window);
+    }
     controller_->reset(machine_);
     reset(AxisVector::Zero(q_));
 }
@@ -39,11 +59,12 @@ void Simulation::reset(const AxisVector& position, int first_segment, double fir
     rng_.seed(machine_.seed);
     noise_.reset();
     controller_->reset(machine_);
-    true_foot_ = FootPoint{};
-    true_foot_.segment = first_segment;
-    true_foot_.s = first_arc;
-    measured_foot_ = true_foot_;
+    if (path_) {
+        true_feet_.reset(first_segment, first_arc);
+        measured_feet_.reset(first_segment, first_arc);
+    }
     feet_equal_ = true;
+    have_previous_reference_ = false;
 }
 
 Vector3 Simulation::embed(const AxisVector& position) const {
@@ -53,6 +74,92 @@ Vector3 Simulation::embed(const AxisVector& position) const {
         if (c >= 0) p[c] = position[i];
     }
     return p;
+}
+
+void Simulation::sense() {
+    for (int i = 0; i < q_; ++i) {
+        const AxisConfig& axis = machine_.axes[static_cast<std::size_t>(i)];
+        const AxisPlantState& s = states_[static_cast<std::size_t>(i)];
+        double p = s.p;
+        if (axis.noise_std_mm > 0) p += axis.noise_std_mm * noise_(rng_);
+        if (axis.encoder_resolution_mm > 0) p = axis.encoder_resolution_mm * std::round(p / axis.encoder_resolution_mm);
+        measured_position_[i] = p;
+        measured_velocity_[i] = s.v;
+        position_[i] = s.p;
+        velocity_[i] = s.v;
+    }
+}
+
+double Simulation::measure_contour(int reference_segment, double reference_arc, bool want_foot) {
+    const FootPoint& foot = true_feet_.update(embed(position_), reference_segment, reference_arc);
+    if (want_foot) {
+        // With ideal sensors the measured position is the true one, and the same search
+        // from the same previous foot point gives the same answer.
+        feet_equal_ = feet_equal_ && measured_position_ == position_;
+        if (!feet_equal_) measured_feet_.update(embed(measured_position_), reference_segment, reference_arc);
+    }
+    return foot.distance;
+}
+
+bool Simulation::command(const double* reference) {
+    bool finite = true;
+    for (int i = 0; i < q_; ++i) {
+        const AxisConfig& axis = machine_.axes[static_cast<std::size_t>(i)];
+        double vc = axis.kp * (reference[i] - measured_position_[i]) + u_[i];
+        if (axis.command_limit_v > 0) vc = std::clamp(vc, -axis.command_limit_v, axis.command_limit_v);
+        command_[i] = vc;
+        finite = finite && std::isfinite(vc) && std::isfinite(position_[i]) && std::isfinite(velocity_[i]);
+    }
+    return finite;
+}
+
+bool Simulation::within_limits(const double* reference, SimulationStatus& status) const {
+    double worst = 0;
+    for (int i = 0; i < q_; ++i) {
+        const AxisConfig& axis = machine_.axes[static_cast<std::size_t>(i)];
+        const double error = std::abs(reference[i] - measured_position_[i]);
+        worst = std::max(worst, std::abs(reference[i] - position_[i]));
+        if (axis.ferror_mm <= 0) continue;
+        // LinuxCNC's rule: the limit scales with the commanded speed, never below MIN_FERROR.
+        double limit = axis.ferror_mm;
+        if (axis.ferror_speed_mm_s > 0) {
+            const double speed =
+                have_previous_reference_ ? std::abs(reference[i] - previous_reference_[i]) / machine_.ts : 0.0;
+            limit = std::max(axis.min_ferror_mm, axis.ferror_mm * speed / axis.ferror_speed_mm_s);
+        }
+        if (error > limit) {
+            status.fault = SimulationFault::following_error;
+            status.axis = i;
+            status.value = error;
+            status.limit = limit;
+            std::ostringstream msg;
+            msg << "following error on axis " << axis.name << " reached " << error << " mm (limit "
+                << limit << " mm at the commanded speed)";
+            status.reason = msg.str();
+            return false;
+        }
+    }
+    if (!any_ferror_ && worst > divergence_bound_mm) {
+        status.fault = SimulationFault::diverged;
+        status.value = worst;
+        status.limit = divergence_bound_mm;
+        std::ostringstream msg;
+        msg << "the tracking error reached " << worst << " mm (bound " << divergence_bound_mm << " mm)";
+        status.reason = msg.str();
+        return false;
+    }
+    return true;
+}
+
+void Simulation::integrate(double t) {
+    for (int i = 0; i < q_; ++i) {
+        const AxisPlantParams& plant = machine_.axes[static_cast<std::size_t>(i)].plant;
+        AxisPlantState& s = states_[static_cast<std::size_t>(i)];
+        if (linear_[static_cast<std::size_t>(i)])
+            advance(period_[static_cast<std::size_t>(i)], s, command_[i]);
+        else
+            for (int j = 0; j < substeps_; ++j) rk4_step(plant, s, command_[i], t + j * h_, h_);
+    }
 }
 
 SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, const Eigen::Ref<const RowMatrix>& tangent,
@@ -74,66 +181,35 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
     ControlContext ctx;
     ctx.position = &measured_position_;
     ctx.velocity = &measured_velocity_;
-    ctx.foot = &measured_foot_;
     ctx.path = path_.get();
 
     for (long k = 0; k < n; ++k) {
         const double t = time();
-        // Sensors.
-        for (int i = 0; i < q_; ++i) {
-            const AxisConfig& axis = machine_.axes[static_cast<std::size_t>(i)];
-            double p = states_[static_cast<std::size_t>(i)].p;
-            if (axis.noise_std_mm > 0) p += axis.noise_std_mm * noise_(rng_);
-            if (axis.encoder_resolution_mm > 0) p = axis.encoder_resolution_mm * std::round(p / axis.encoder_resolution_mm);
-            measured_position_[i] = p;
-            measured_velocity_[i] = states_[static_cast<std::size_t>(i)].v;
-            position_[i] = states_[static_cast<std::size_t>(i)].p;
-            velocity_[i] = states_[static_cast<std::size_t>(i)].v;
-        }
-        // True contour error of where the axes really are.
+        const double* ref = reference.data() + k * q_;
+        sense();
         double contour = std::numeric_limits<double>::quiet_NaN();
         if (path_) {
-            true_foot_ = path_->track(embed(position_), true_foot_, segment[k], arc[k]);
-            contour = true_foot_.distance;
-            if (want_foot) {
-                // With ideal sensors the measured position is the true one, and the same search
-                // from the same previous foot point gives the same answer.
-                feet_equal_ = feet_equal_ && measured_position_ == position_;
-                measured_foot_ = feet_equal_ ? true_foot_
-                                             : path_->track(embed(measured_position_), measured_foot_, segment[k], arc[k]);
-            }
+            contour = measure_contour(segment[k], arc[k], want_foot);
+            ctx.foot = want_foot ? (feet_equal_ ? &true_feet_.foot() : &measured_feet_.foot()) : nullptr;
         }
-        // Controller, then the P loops.
         ctx.k = steps_;
         ctx.time_s = t;
-        ctx.reference = reference.data() + k * q_;
+        ctx.reference = ref;
         ctx.tangent = tangent.data() + k * q_;
         ctx.segment = segment.data() + k;
         ctx.arc = arc.data() + k;
         ctx.rows = rows - k;
         u_.setZero();
         controller_->compute(ctx, u_);
-        double worst = 0;
-        bool finite = true;
-        for (int i = 0; i < q_; ++i) {
-            const AxisConfig& axis = machine_.axes[static_cast<std::size_t>(i)];
-            const double e = reference(k, i) - measured_position_[i];
-            double vc = axis.kp * e + u_[i];
-            if (axis.command_limit_v > 0) vc = std::clamp(vc, -axis.command_limit_v, axis.command_limit_v);
-            command_[i] = vc;
-            worst = std::max(worst, std::abs(reference(k, i) - position_[i]));
-            finite = finite && std::isfinite(vc) && std::isfinite(position_[i]) && std::isfinite(velocity_[i]);
-        }
-        if (!finite || worst > divergence_bound_mm) {
+        const bool finite = command(ref);
+        if (!finite || !within_limits(ref, status)) {
+            if (!finite) {
+                status.fault = SimulationFault::non_finite;
+                status.reason = "the state or the command became non-finite";
+            }
             status.diverged = true;
             status.step = steps_;
             status.time_s = t;
-            std::ostringstream msg;
-            if (!finite)
-                msg << "the state or the command became non-finite";
-            else
-                msg << "the tracking error reached " << worst << " mm (bound " << divergence_bound_mm << " mm)";
-            status.reason = msg.str();
             status.steps_done = k;
             return status;
         }
@@ -144,15 +220,11 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         if (out.command)
             for (int i = 0; i < q_; ++i) out.command[k * q_ + i] = command_[i];
         if (out.contour_error) out.contour_error[k] = contour;
-        // Plant: hold Vc over the period, RK4 sub-steps.
-        for (int i = 0; i < q_; ++i) {
-            const AxisPlantParams& plant = machine_.axes[static_cast<std::size_t>(i)].plant;
-            AxisPlantState& s = states_[static_cast<std::size_t>(i)];
-            if (linear_[static_cast<std::size_t>(i)])
-                advance(period_[static_cast<std::size_t>(i)], s, command_[i]);
-            else
-                for (int j = 0; j < substeps_; ++j) rk4_step(plant, s, command_[i], t + j * h_, h_);
-        }
+        if (path_ && out.foot_segment) out.foot_segment[k] = true_feet_.foot().segment;
+        if (path_ && out.foot_arc) out.foot_arc[k] = true_feet_.foot().s;
+        integrate(t);
+        for (int i = 0; i < q_; ++i) previous_reference_[i] = ref[i];
+        have_previous_reference_ = true;
         ++steps_;
     }
     status.steps_done = n;

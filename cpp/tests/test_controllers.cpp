@@ -2,6 +2,7 @@
 // horizon problem, estimators, integral action, pff and ccc laws, no allocation in compute().
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <memory>
 #include <random>
 #include <vector>
@@ -113,8 +114,11 @@ AxisVector control(Controller& c, const Window& w, const Path* path = nullptr, c
 }
 
 // The first input of the horizon problem solved as one dense least-squares problem in all N
-// inputs, built from the design model independently of the controller.
-Vec dense_first_input(const MachineModel& m, const Window& w, int N, double Q, double S, double R) {
+// inputs, built from the design model independently of the controller: the stage outputs
+// are the contour error M (R - P) (weights Q, S) and the lag error t t^T (R - P) (weight L),
+// and the base loop adds (R(i+1) - R(i)) / (Ts kv) with feedforward.
+Vec dense_first_input(const MachineModel& m, const Window& w, int N, double Q, double S, double R, double L = 0.0,
+                      bool feedforward = false) {
     const int q = m.axis_count(), n = 2 * q;
     Mat A = Mat::Zero(n, n), B = Mat::Zero(n, q), Ksel = Mat::Zero(q, n);
     Vec kp(q);
@@ -140,24 +144,35 @@ Vec dense_first_input(const MachineModel& m, const Window& w, int N, double Q, d
     std::vector<Vec> offs;
     for (int i = 0; i < N; ++i) {
         const Vec Ri = w.reference.row(i).transpose();
-        x = Abar * x + B * kp.cwiseProduct(Ri);
+        Vec base = kp.cwiseProduct(Ri);
+        if (feedforward)
+            for (int a = 0; a < q; ++a)
+                base[a] += (w.reference(i + 1, a) - w.reference(i, a)) / (m.ts * m.axes[a].design.kv);
+        x = Abar * x + B * base;
         G = (Abar * G).eval();
         G.middleCols(i * q, q) += B;
         Vec t = w.tangent.row(i + 1).transpose();
         t = t.norm() > 1e-12 ? Vec(t / t.norm()) : Vec(Vec::Zero(q));
         const Mat M = Mat::Identity(q, q) - t * t.transpose();
-        Mat C = Mat::Zero(q, n);
-        for (int a = 0; a < q; ++a) C.col(2 * a) = -M.col(a);
-        const Vec d = M * w.reference.row(i + 1).transpose();
-        const double wt = std::sqrt(i + 1 == N ? S : Q);
+        const Mat T = t * t.transpose();
+        const Vec Rn = w.reference.row(i + 1).transpose();
+        Mat C = Mat::Zero(q, n), Cl = Mat::Zero(q, n);
+        for (int a = 0; a < q; ++a) {
+            C.col(2 * a) = -M.col(a);
+            Cl.col(2 * a) = -T.col(a);
+        }
+        const double wt = std::sqrt(i + 1 == N ? S : Q), wl = std::sqrt(L);
         rows.push_back(wt * C * G);
-        offs.push_back(wt * (C * x + d));
+        offs.push_back(wt * (C * x + M * Rn));
+        rows.push_back(wl * Cl * G);
+        offs.push_back(wl * (Cl * x + T * Rn));
     }
-    Mat E = Mat::Zero(N * q + N * q, N * q);
-    Vec e = Vec::Zero(N * q + N * q);
-    for (int i = 0; i < N; ++i) {
-        E.middleRows(i * q, q) = rows[i];
-        e.segment(i * q, q) = offs[i];
+    const int outputs = static_cast<int>(rows.size()) * q;
+    Mat E = Mat::Zero(outputs + N * q, N * q);
+    Vec e = Vec::Zero(outputs + N * q);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        E.middleRows(static_cast<int>(i) * q, q) = rows[i];
+        e.segment(static_cast<int>(i) * q, q) = offs[i];
     }
     E.bottomRows(N * q) = std::sqrt(R) * Mat::Identity(N * q, N * q);
     const Vec U = E.colPivHouseholderQr().solve(-e);
@@ -166,24 +181,34 @@ Vec dense_first_input(const MachineModel& m, const Window& w, int N, double Q, d
 
 }  // namespace
 
-TEST_CASE("rhc u(k) equals the dense least-squares solution (q = 1, 2, 3, 6)") {
+TEST_CASE("rhc u(k) equals the dense least-squares solution (q = 1, 2, 3, 6; lag; feedforward)") {
     std::mt19937_64 rng(7);
     for (int q : {1, 2, 3, 6}) {
         for (int N : {1, 3, 12}) {
-            const MachineModel m = machine_with(q, true);
-            RhcSettings st;
-            st.horizon = N;
-            st.q = 300;
-            st.s = 900;
-            st.r = 0.5;
-            st.estimator = ContourEstimator::reference;
-            RhcController c(st);
-            c.reset(m);
-            for (int trial = 0; trial < 3; ++trial) {
-                const Window w = random_window(q, N + 1, rng);
-                const AxisVector u = control(c, w);
-                const Vec ref = dense_first_input(m, w, N, st.q, st.s, st.r);
-                CHECK((u - ref).norm() <= 1e-8 * (1.0 + ref.norm()));
+            for (double lag : {0.0, 250.0}) {
+                for (bool feedforward : {false, true}) {
+                    const MachineModel m = machine_with(q, true);
+                    RhcSettings st;
+                    st.horizon = N;
+                    st.q = 300;
+                    st.s = 900;
+                    st.lag = lag;
+                    st.r = 0.5;
+                    st.feedforward = feedforward;
+                    st.estimator = ContourEstimator::reference;
+                    RhcController c(st);
+                    c.reset(m);
+                    for (int trial = 0; trial < 3; ++trial) {
+                        const Window w = random_window(q, N + 1, rng);
+                        AxisVector u = control(c, w);
+                        // The controller returns the feedforward f(k) with its input.
+                        if (feedforward)
+                            for (int a = 0; a < q; ++a)
+                                u[a] -= (w.reference(1, a) - w.reference(0, a)) / (m.ts * m.axes[a].design.kv);
+                        const Vec ref = dense_first_input(m, w, N, st.q, st.s, st.r, lag, feedforward);
+                        CHECK((u - ref).norm() <= 1e-8 * (1.0 + ref.norm()));
+                    }
+                }
             }
         }
     }
@@ -207,6 +232,8 @@ TEST_CASE("rhc does nothing on the path and pushes back towards it") {
     const MachineModel m = machine_with(2);
     RhcSettings st;
     st.estimator = ContourEstimator::reference;
+    st.lag = 0;  // the paper's cost: the motion along the path is the P loops'
+    st.feedforward = false;
     RhcController c(st);
     c.reset(m);
     // At rest on a standing reference: no error, no correction.
@@ -231,6 +258,159 @@ TEST_CASE("rhc does nothing on the path and pushes back towards it") {
     w.position << -1.0, 0.0;
     w.velocity << 500.0, 0.0;
     CHECK(control(c, w).norm() < 1e-9);
+    // With a lag weight the same lag along X costs something: the correction pushes along X
+    // (to catch up) and still not across.
+    st.lag = 100;
+    RhcController with_lag(st);
+    with_lag.reset(m);
+    const AxisVector push = control(with_lag, w);
+    CHECK(push[0] > 1e-3);
+    CHECK(std::abs(push[1]) < 1e-9);
+}
+
+TEST_CASE("reference estimator holds the last direction of motion where the reference stands") {
+    // A move along X that stops inside the window: the standing rows (zero tangent) must act
+    // as if they kept the tangent (1, 0) rather than M = I, which would count the whole
+    // following error as contour error and kick the axes at every stop.
+    const MachineModel m = machine_with(2);
+    RhcSettings st;
+    st.estimator = ContourEstimator::reference;
+    st.horizon = 10;
+    RhcController stopping(st), held(st);
+    stopping.reset(m);
+    held.reset(m);
+    Window w;
+    w.reference = RowMatrix::Zero(st.horizon + 1, 2);
+    w.tangent = RowMatrix::Zero(st.horizon + 1, 2);
+    for (int i = 0; i <= st.horizon; ++i) {
+        w.reference(i, 0) = std::min(i, 4) * 0.2;
+        if (i < 4) w.tangent(i, 0) = 1.0;
+    }
+    w.position = AxisVector::Zero(2);
+    w.position << -0.5, 0.01;
+    w.velocity = AxisVector::Zero(2);
+    w.velocity << 200.0, 0.0;
+    Window same = w;
+    for (int i = 4; i <= st.horizon; ++i) same.tangent(i, 0) = 1.0;
+    const AxisVector a = control(stopping, w), b = control(held, same);
+    CHECK((a - b).norm() <= 1e-12 * (1 + b.norm()));
+    // And it keeps the direction into the next step, whose window stands throughout.
+    Window standing = w;
+    standing.reference.col(0).setConstant(0.8);
+    standing.tangent.setZero();
+    Window standing_held = standing;
+    standing_held.tangent.col(0).setConstant(1.0);
+    const AxisVector c1 = control(stopping, standing), c2 = control(held, standing_held);
+    CHECK((c1 - c2).norm() <= 1e-12 * (1 + c2.norm()));
+}
+
+TEST_CASE("rhc keeps every axis's command within its limit, by the first stage's quadratic") {
+    // Limits that bind: the box-constrained input is feasible, and it is the minimiser of
+    // (u - u*)^T G0 (u - u*) over the box, checked by trying every active set.
+    MachineModel m = machine_with(3, true);
+    for (AxisConfig& a : m.axes) a.command_limit_v = 0.8;
+    RhcSettings st;
+    st.estimator = ContourEstimator::reference;
+    st.horizon = 8;
+    RhcController limited(st);
+    limited.reset(m);
+    MachineModel free_machine = machine_with(3, true);
+    RhcController unlimited(st);
+    unlimited.reset(free_machine);
+    std::mt19937_64 rng(11);
+    int binding = 0;
+    for (int trial = 0; trial < 20; ++trial) {
+        const Window w = random_window(3, st.horizon + 1, rng);
+        const AxisVector u = control(limited, w), u_free = control(unlimited, w);
+        AxisVector vc(3), lo(3), hi(3);
+        bool outside = false;
+        for (int a = 0; a < 3; ++a) {
+            const double loop = m.axes[a].kp * (w.reference(0, a) - w.position[a]);
+            vc[a] = loop + u[a];
+            lo[a] = -0.8 - loop;
+            hi[a] = 0.8 - loop;
+            outside = outside || u_free[a] < lo[a] || u_free[a] > hi[a];
+        }
+        CHECK(vc.cwiseAbs().maxCoeff() <= 0.8 + 1e-9);
+        if (!outside) {
+            CHECK((u - u_free).norm() <= 1e-12 * (1 + u_free.norm()));
+            continue;
+        }
+        ++binding;
+        const int q = 3;
+        Mat G = Mat::Zero(q, q);
+        {
+            // The first-stage Hessian from the dense problem: E = [E0 Er], G0 = E0^T (I - P_r) E0
+            // with P_r the projector onto Er's range (the later inputs minimised out).
+            const int N = st.horizon, n = 2 * q;
+            Mat A = Mat::Zero(n, n), B = Mat::Zero(n, q), Ksel = Mat::Zero(q, n);
+            for (int a = 0; a < q; ++a) {
+                const double tau = m.axes[a].design.tau, kv = m.axes[a].design.kv, e = std::exp(-m.ts / tau);
+                A(2 * a, 2 * a) = 1;
+                A(2 * a, 2 * a + 1) = tau * (1 - e);
+                A(2 * a + 1, 2 * a + 1) = e;
+                B(2 * a, a) = kv * (m.ts - tau * (1 - e));
+                B(2 * a + 1, a) = kv * (1 - e);
+                Ksel(a, 2 * a) = m.axes[a].kp;
+            }
+            const Mat Abar = A - B * Ksel;
+            Mat Gx = Mat::Zero(n, N * q);
+            std::vector<Mat> blocks;
+            for (int i = 0; i < N; ++i) {
+                Gx = (Abar * Gx).eval();
+                Gx.middleCols(i * q, q) += B;
+                Vec t = w.tangent.row(i + 1).transpose();
+                t /= t.norm();
+                const Mat M = Mat::Identity(q, q) - t * t.transpose(), T = t * t.transpose();
+                Mat C = Mat::Zero(q, n), Cl = Mat::Zero(q, n);
+                for (int a = 0; a < q; ++a) {
+                    C.col(2 * a) = -M.col(a);
+                    Cl.col(2 * a) = -T.col(a);
+                }
+                blocks.push_back(std::sqrt(i + 1 == N ? st.s : st.q) * C * Gx);
+                blocks.push_back(std::sqrt(st.lag) * Cl * Gx);
+            }
+            Mat E = Mat::Zero(static_cast<int>(blocks.size()) * q + N * q, N * q);
+            for (std::size_t b = 0; b < blocks.size(); ++b) E.middleRows(static_cast<int>(b) * q, q) = blocks[b];
+            E.bottomRows(N * q) = std::sqrt(st.r) * Mat::Identity(N * q, N * q);
+            const Mat H = E.transpose() * E;
+            const Mat Hrr = H.bottomRightCorner((N - 1) * q, (N - 1) * q);
+            G = H.topLeftCorner(q, q) - H.topRightCorner(q, (N - 1) * q) * Hrr.ldlt().solve(H.bottomLeftCorner((N - 1) * q, q));
+        }
+        auto value = [&](const AxisVector& x) {
+            const Vec d = (x - u_free).head(q);
+            return d.dot(G * d);
+        };
+        // Every active set: each unknown free, at its lower or at its upper bound.
+        double best = std::numeric_limits<double>::infinity();
+        for (int code = 0; code < 27; ++code) {
+            int state[3] = {code % 3, (code / 3) % 3, code / 9};  // 0 free, 1 lower, 2 upper
+            AxisVector x = u_free;
+            std::vector<int> fixed, loose;
+            for (int a = 0; a < q; ++a) {
+                if (state[a] == 1) x[a] = lo[a];
+                if (state[a] == 2) x[a] = hi[a];
+                (state[a] ? fixed : loose).push_back(a);
+            }
+            if (!loose.empty()) {
+                Mat gff(loose.size(), loose.size());
+                Vec rhs(loose.size());
+                for (std::size_t i = 0; i < loose.size(); ++i) {
+                    rhs[i] = 0;
+                    for (int j : fixed) rhs[i] -= G(loose[i], j) * (x[j] - u_free[j]);
+                    for (std::size_t k = 0; k < loose.size(); ++k) gff(i, k) = G(loose[i], loose[k]);
+                }
+                const Vec dx = gff.ldlt().solve(rhs);
+                for (std::size_t i = 0; i < loose.size(); ++i) x[loose[i]] = u_free[loose[i]] + dx[i];
+            }
+            bool feasible = true;
+            for (int a = 0; a < q; ++a) feasible = feasible && x[a] >= lo[a] - 1e-9 && x[a] <= hi[a] + 1e-9;
+            if (feasible) best = std::min(best, value(x));
+        }
+        CHECK(value(u) <= best * (1 + 1e-8) + 1e-12);
+    }
+    CHECK(binding >= 5);
+    CHECK(limited.limited_steps() == binding);
 }
 
 TEST_CASE("foot estimator equals the reference estimator on a straight line") {
@@ -448,6 +628,12 @@ TEST_CASE("rhc settings are validated") {
     CHECK_THROWS(RhcController{st});
     st = RhcSettings{};
     st.q = -1;
+    CHECK_THROWS(RhcController{st});
+    st = RhcSettings{};
+    st.lag = -1;
+    CHECK_THROWS(RhcController{st});
+    st = RhcSettings{};
+    st.horizon = RhcSettings::kMaxHorizon + 1;
     CHECK_THROWS(RhcController{st});
     st = RhcSettings{};
     st.integral = 1e6;

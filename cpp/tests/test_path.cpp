@@ -102,14 +102,13 @@ TEST_CASE("arc construction rejects a zero radius") {
     CHECK_THROWS(Segment::make_arc(Vector3(1, 0, 0), Vector3(1, 0, 0), Vector3(0, 0, 0), 3, false, 0));
 }
 
-TEST_CASE("tracking the foot point across a path that doubles back") {
+TEST_CASE("the foot tracker stays on the pass it is on where the path doubles back") {
     // Out along X, back along the same line, then a full circle: the tool on the way back is as
     // near the outward pass as the return pass.
     const Path path({Segment::make_line(Vector3(0, 0, 0), Vector3(30, 0, 0)),
                      Segment::make_line(Vector3(30, 0, 0), Vector3(20, 0, 0)),
                      Segment::make_arc(Vector3(20, 0, 0), Vector3(20, 0, 0), Vector3(0, 0, 0), 2, false, 0)});
-    FootPoint foot;
-    foot.segment = 0;
+    FootTracker tracker(&path, 50);
     // Follow a point moving with the reference, 1 mm behind it, down to the arc.
     for (int k = 0; k <= 400; ++k) {
         const double s = 0.1 * k;  // reference arc length from the start, mm
@@ -119,9 +118,160 @@ TEST_CASE("tracking the foot point across a path that doubles back") {
         const int tseg = behind < 30 ? 0 : (behind < 40 ? 1 : 2);
         const double tarc = tseg == 0 ? behind : (tseg == 1 ? behind - 30 : behind - 40);
         const Vector3 tool = path.point(tseg, tarc) + Vector3(0, 0, 0.01);
-        foot = path.track(tool, foot, seg, arc);
+        const FootPoint& foot = tracker.update(tool, seg, arc);
         CHECK_NEAR(foot.distance, 0.01, 1e-9);
-        if (behind > 41) CHECK(foot.segment == 2);
+        CHECK_NEAR(path.arc_length({foot.segment, foot.s}), behind, 1e-9);
+    }
+}
+
+TEST_CASE("the foot tracker never passes the reference and never goes back") {
+    // A V of two lines at 10 degrees: a tool that stands still at the start while the
+    // reference runs to the tip and back must be measured from where it is to the stretch
+    // it can be on (never the second leg, which passes 0 mm from it at the V's open end).
+    const double a = 10.0 * kPi / 180.0;
+    const Vector3 tip(50, 0, 0), back(50 - 50 * std::cos(a), 50 * std::sin(a), 0);
+    const Path path({Segment::make_line(Vector3(0, 0, 0), tip), Segment::make_line(tip, back)});
+    FootTracker tracker(&path, 1000000);
+    double previous = 0;
+    for (int k = 0; k <= 1000; ++k) {
+        const double s = 0.1 * k;
+        const int seg = s < 50 ? 0 : 1;
+        const double arc = seg == 0 ? s : s - 50;
+        const Vector3 tool(5.0, 0.0, 0.0);  // stays 5 mm along the first leg
+        const FootPoint& foot = tracker.update(tool, seg, arc);
+        const double at = path.arc_length({foot.segment, foot.s});
+        CHECK(at <= s + 1e-12);        // never past the reference
+        CHECK(at >= previous - 1e-12);  // never back
+        previous = at;
+        // Once the reference has passed the tool, the tool is on the stretch: error 0.
+        if (s >= 5.0) CHECK_NEAR(foot.distance, 0.0, 1e-12);
+        // Before that the nearest point of the stretch is the reference itself.
+        if (s < 5.0) CHECK_NEAR(foot.distance, 5.0 - s, 1e-12);
+    }
+}
+
+TEST_CASE("the foot tracker's lag window moves the stretch's start with the reference") {
+    const Path path({Segment::make_line(Vector3(0, 0, 0), Vector3(100, 0, 0))});
+    FootTracker tracker(&path, 10);
+    // The reference moves 1 mm a step, the tool stays at 0 with a 1 mm offset: after ten
+    // steps the stretch starts 10 steps back along the reference, not at the tool.
+    for (int k = 0; k < 30; ++k) {
+        const FootPoint& foot = tracker.update(Vector3(0, 1, 0), 0, k);
+        const double start = std::max(0, k - 10);
+        CHECK_NEAR(foot.s, start, 1e-12);
+        CHECK_NEAR(foot.distance, std::hypot(start, 1.0), 1e-12);
+    }
+}
+
+TEST_CASE("a feed move is never measured against a rapid") {
+    // A bore: G0 from the centre to the circle, then the circle. A tool near the centre is
+    // 0 mm from the rapid lead-in but about 1 mm from the bore it is cutting.
+    const Path path = [] {
+        std::vector<Segment> s{Segment::make_line(Vector3(0, 0, 0), Vector3(1, 0, 0)),
+                               Segment::make_arc(Vector3(1, 0, 0), Vector3(1, 0, 0), Vector3(0, 0, 0), 2, false, 4)};
+        s[0].role = MotionRole::rapid;
+        return Path(std::move(s));
+    }();
+    FootTracker tracker(&path, 100000);
+    tracker.update(Vector3(0, 0, 0), 0, 0.0);
+    const FootPoint& on_rapid = tracker.update(Vector3(0.5, 0, 0), 0, 0.9);  // still on the G0
+    CHECK_NEAR(on_rapid.distance, 0.0, 1e-12);
+    const FootPoint& cutting = tracker.update(Vector3(0.05, 0.02, 0), 1, 20.0);
+    CHECK(cutting.segment == 1);
+    CHECK_NEAR(cutting.distance, 1.0 - std::hypot(0.05, 0.02), 1e-12);
+}
+
+namespace {
+
+// Brute force: the nearest of dense samples of every segment on the stretch.
+double brute_nearest(const Path& path, const Vector3& p, PathLocation from, PathLocation to, RoleMask roles) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = from.segment; i <= to.segment; ++i) {
+        const Segment& seg = path.segment(i);
+        if (!(roles & role_bit(seg.role))) continue;
+        const double lo = i == from.segment ? from.s : 0.0, hi = i == to.segment ? to.s : seg.length;
+        const int n = 20000;
+        for (int j = 0; j <= n; ++j) best = std::min(best, (seg.point(lo + (hi - lo) * j / n) - p).norm());
+    }
+    return best;
+}
+
+}  // namespace
+
+TEST_CASE("nearest_on_stretch equals a brute-force search on random paths") {
+    std::mt19937_64 rng(42);
+    std::uniform_real_distribution<double> u(-20.0, 20.0), unit(0.0, 1.0);
+    for (int trial = 0; trial < 30; ++trial) {
+        std::vector<Segment> segments;
+        Vector3 at(u(rng), u(rng), u(rng));
+        const int count = 5 + trial % 40;  // more than a leaf's 8 segments: the hierarchy is used
+        for (int i = 0; i < count; ++i) {
+            const double kind = unit(rng);
+            if (kind < 0.5) {
+                const Vector3 next(u(rng), u(rng), 0.2 * u(rng));
+                segments.push_back(Segment::make_line(at, next));
+                at = next;
+            } else {
+                // A circular, helical or multi-turn arc about a random centre in a random plane.
+                const int axis = static_cast<int>(3 * unit(rng)) % 3;
+                Vector3 centre = at + Vector3(u(rng), u(rng), u(rng)) * 0.3;
+                Vector3 end = at;
+                const double angle = 6.0 * unit(rng);
+                const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+                const double dx = at[a1] - centre[a1], dy = at[a2] - centre[a2];
+                end[a1] = centre[a1] + std::cos(angle) * dx - std::sin(angle) * dy;
+                end[a2] = centre[a2] + std::sin(angle) * dx + std::cos(angle) * dy;
+                end[axis] = at[axis] + (kind < 0.75 ? 0.0 : 5.0 * u(rng) / 20.0);
+                segments.push_back(Segment::make_arc(at, end, centre, axis, unit(rng) < 0.5, kind > 0.9 ? 2 : 0));
+                at = end;
+            }
+            segments.back().role = unit(rng) < 0.2 ? MotionRole::rapid : MotionRole::feed;
+        }
+        const Path path(std::move(segments));
+        for (int probe = 0; probe < 20; ++probe) {
+            const int s0 = static_cast<int>(unit(rng) * path.size()) % path.size();
+            const int s1 = s0 + static_cast<int>(unit(rng) * (path.size() - s0)) % (path.size() - s0);
+            const PathLocation from{s0, unit(rng) * path.segment(s0).length * (s0 == s1 ? 0.5 : 1.0)};
+            PathLocation to{s1, unit(rng) * path.segment(s1).length};
+            if (s0 == s1) to.s = from.s + (path.segment(s1).length - from.s) * unit(rng);
+            const Vector3 p(u(rng), u(rng), u(rng));
+            for (RoleMask roles : {kAllRoles, role_bit(MotionRole::feed) | role_bit(MotionRole::still)}) {
+                const FootPoint f = path.nearest_on_stretch(p, from, to, roles);
+                const double brute = brute_nearest(path, p, from, to, roles);
+                if (!std::isfinite(brute)) continue;  // no segment of that role on the stretch
+                // The exact answer is never worse than the samples and within their spacing.
+                CHECK(f.distance <= brute + 1e-9);
+                CHECK(f.distance >= brute - 0.01);
+                CHECK_NEAR((path.point(f.segment, f.s) - p).norm(), f.distance, 1e-9);
+                const double at_f = path.arc_length({f.segment, f.s});
+                CHECK(at_f >= path.arc_length(from) - 1e-9);
+                CHECK(at_f <= path.arc_length(to) + 1e-9);
+            }
+        }
+    }
+}
+
+TEST_CASE("closest_in is exact on helices, spirals and multi-turn circles") {
+    // Dense sampling of the sub-range against the closed/semi-closed form.
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), unit(0.0, 1.0);
+    for (int trial = 0; trial < 200; ++trial) {
+        const int turns = static_cast<int>(3 * unit(rng));
+        const double rise = trial % 3 == 0 ? 0.0 : 20.0 * u(rng);
+        const Vector3 a(10, 0, 0);
+        // End radius a little different sometimes: a spiral.
+        const double r_end = trial % 5 == 0 ? 10.005 : 10.0, ang = 6.28 * unit(rng);
+        const Vector3 b(r_end * std::cos(ang), r_end * std::sin(ang), rise);
+        const Segment seg = Segment::make_arc(a, b, Vector3(0, 0, 0), 2, unit(rng) < 0.5, turns);
+        const double lo = unit(rng) * seg.length, hi = lo + unit(rng) * (seg.length - lo);
+        const Vector3 p(15 * u(rng), 15 * u(rng), 25 * u(rng));
+        const double s = seg.closest_in(p, lo, hi);
+        CHECK(s >= lo - 1e-12);
+        CHECK(s <= hi + 1e-12);
+        double best = std::numeric_limits<double>::infinity();
+        const int n = 200000;
+        for (int j = 0; j <= n; ++j) best = std::min(best, (seg.point(lo + (hi - lo) * j / n) - p).norm());
+        CHECK((seg.point(s) - p).norm() <= best + 1e-9);
     }
 }
 

@@ -14,14 +14,16 @@ The fixed-rate loop (plants, controllers, exact path geometry) is the C++ core i
 """
 
 from ._core import MAX_AXES, CoreError, __version__
-from .controllers import CONTROLLERS, ESTIMATORS, ControllerSpec
-from .errors import DivergenceError, GCodeError, OptionError, UserError
+from .controllers import CONTROLLERS, ESTIMATORS, ControllerError, ControllerSpec
+from .errors import (DivergenceError, EndPointError, FollowingErrorFault, GCodeError, OptionError, RunFault,
+                     UserError)
 from .gcode import parse_file, parse_gcode
 from .geometry import build_path
 from .machine import Axis, Machine, MachineError
 from .metrics import Metrics
 from .planner import PlannedPath, Samples, plan
 from .program import Program
+from .run_chunk import RunChunk
 from .simulation import Run, simulate
 
 __all__ = [
@@ -29,9 +31,12 @@ __all__ = [
     "ESTIMATORS",
     "MAX_AXES",
     "Axis",
+    "ControllerError",
     "ControllerSpec",
     "CoreError",
     "DivergenceError",
+    "EndPointError",
+    "FollowingErrorFault",
     "GCodeError",
     "Machine",
     "MachineError",
@@ -40,6 +45,8 @@ __all__ = [
     "PlannedPath",
     "Program",
     "Run",
+    "RunChunk",
+    "RunFault",
     "Samples",
     "UserError",
     "__version__",

@@ -62,7 +62,16 @@ OSQP_CASES = ("q2_n20", "q2_n50")
 
 # The controller's tuning in every step benchmark: the project's defaults (Q = S = 1000
 # 1/mm^2, R = 1 1/V^2).
-_Q, _S, _R = 1000.0, 1000.0, 1.0
+#: The problem every solver is timed on: the default cost (contour and lag weights, R) with
+#: the reference estimator and the P base (the feedforward is an open-loop term of the
+#: reference, the same work in every solver).
+_SETTINGS = _core.RhcSettings(estimator="reference", feedforward=False)
+_R = _SETTINGS.r
+
+
+def _weights(q: int):
+    """The stacked output weights (Q, S) of the timed problem for q axes."""
+    return rhc_numpy.stage_weights(_SETTINGS.q, _SETTINGS.s, _SETTINGS.lag, q)
 
 
 def machine_description() -> str:
@@ -146,7 +155,9 @@ def step_windows(q: int, horizon: int, steps: int, shape: str = "helix") -> dict
 
 
 def _controller(machine, horizon: int):
-    c = _core.RhcController(horizon=horizon, q=_Q, s=_S, r=_R, estimator="reference")
+    st = _core.RhcSettings(estimator="reference", feedforward=False)
+    st.horizon = horizon
+    c = _core.RhcController(st)
     c.reset(machine.to_core())
     return c
 
@@ -189,13 +200,14 @@ def numpy_step(q: int, horizon: int, steps: int = 30, repeats: int = 5, referenc
     w = step_windows(q, horizon, steps, "helix")
     x0 = np.stack([w["position"], w["velocity"]], axis=2).reshape(steps, 2 * q)
     u = np.zeros((steps, q))
+    qw, sw = _weights(q)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         for k in range(steps):
             a_seq, w_seq, c_seq, d_seq = rhc_numpy.rhc_problem(A, B, Kp, w["reference"][k : k + horizon + 1],
                                                                w["tangent"][k : k + horizon + 1])
-            u[k] = rhc_numpy.rhc_input(a_seq, B, w_seq, c_seq, d_seq, _Q, _S, _R, x0[k])
+            u[k] = rhc_numpy.rhc_input(a_seq, B, w_seq, c_seq, d_seq, qw, sw, _R, x0[k])
         times.append((time.perf_counter() - t0) / steps)
     diff = float("nan")
     if reference_u is not None:
@@ -236,10 +248,11 @@ def osqp_step(q: int, horizon: int, steps: int = 300, repeats: int = 5, referenc
     x0 = np.stack([w["position"], w["velocity"]], axis=2).reshape(steps, 2 * q)
     tangent = w["tangent"][: horizon + 1]
     n_state, n_window = 2 * q, (horizon + 1) * q
+    qw, sw = _weights(q)
 
     def condensed(x, window):
         a_seq, w_seq, c_seq, d_seq = rhc_numpy.rhc_problem(A, B, Kp, window.reshape(horizon + 1, q), tangent)
-        return rhc_numpy.condensed_least_squares(a_seq, B, w_seq, c_seq, d_seq, _Q, _S, _R, x)
+        return rhc_numpy.condensed_least_squares(a_seq, B, w_seq, c_seq, d_seq, qw, sw, _R, x)
 
     E, e0 = condensed(np.zeros(n_state), np.zeros(n_window))
     P = 2.0 * E.T @ E

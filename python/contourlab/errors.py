@@ -1,8 +1,8 @@
 """The errors a user can cause, and how the CLI prints them.
 
 Every user-facing error is a ``ValueError`` subclass that carries enough to print one line:
-``GCodeError`` (file, line, column), ``MachineError`` (file and field), ``DivergenceError``
-(time and what to change) and ``OptionError`` (a bad command-line value).
+``GCodeError`` (file, line, column), ``MachineError`` (file and field), ``RunFault`` and its
+kinds (time, axis, G-code line, what to change) and ``OptionError`` (a bad command-line value).
 """
 
 from __future__ import annotations
@@ -47,15 +47,44 @@ class OptionError(UserError):
     """A command-line option has a bad value."""
 
 
-class DivergenceError(UserError):
-    """A simulation left the sane bound (unstable controller tuning); nothing was written."""
+class RunFault(UserError):
+    """A simulation stopped on a fault, or ended away from the program's end; nothing was written.
+
+    Attributes
+    ----------
+    time_s : float
+        Simulated time of the fault, s (NaN when not tied to a step).
+    step : int
+        Control step of the fault (-1 when not tied to a step).
+    axis : str
+        Axis letter at fault, or "".
+    line : int
+        1-based G-code line of the block the reference was on, or 0.
+    """
 
     exit_code = 1
 
-    def __init__(self, message: str, time_s: float = float("nan"), step: int = -1):
+    def __init__(self, message: str, time_s: float = float("nan"), step: int = -1, axis: str = "", line: int = 0):
         self.time_s = time_s
         self.step = step
+        self.axis = axis
+        self.line = line
         super().__init__(message)
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.time_s, self.step, self.axis, self.line))
+
+
+class DivergenceError(RunFault):
+    """The state or the command left the sane bound: the controller is unstable on the machine."""
+
+
+class FollowingErrorFault(RunFault):
+    """An axis's following error passed its limit (LinuxCNC's FERROR / MIN_FERROR)."""
+
+
+class EndPointError(RunFault):
+    """The run settled away from the program's end point."""
 
 
 def report(exc: UserError) -> str:

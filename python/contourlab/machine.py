@@ -13,6 +13,7 @@ import sys
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
+from typing import Optional
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -69,6 +70,12 @@ class Axis:
         Step load (V) from load_step_time (s) on.
     load_sine, load_sine_hz : float
         Sinusoidal load amplitude (V) and frequency (Hz).
+    ferror, min_ferror : float or None
+        Following-error limits, mm, as LinuxCNC's FERROR and MIN_FERROR: a run faults when
+        |R - p| on the axis exceeds ``max(min_ferror, ferror * |v_cmd| / v_max)`` (v_cmd the
+        axis's commanded speed, v_max its velocity limit or the machine's rapid rate). None
+        (the default) derives them from the axis's P loop (:meth:`Machine.following_error_limits`);
+        ``inf`` turns the check off.
     """
 
     name: str
@@ -92,6 +99,8 @@ class Axis:
     load_step_time: float = 0.0
     load_sine: float = 0.0
     load_sine_hz: float = 0.0
+    ferror: Optional[float] = None
+    min_ferror: Optional[float] = None
 
     @property
     def path_coordinate(self) -> int:
@@ -142,6 +151,9 @@ class Machine:
         ``"trapezoid"`` or ``"scurve"`` (jerk-limited) feed profiles.
     seed : int
         Seed for sensor noise.
+    end_tolerance : float or None
+        How far from the program's end point the tool may stand once the run has settled, mm;
+        farther is a failed run. None (the default): :attr:`settled_tolerance`.
     """
 
     name: str
@@ -153,10 +165,24 @@ class Machine:
     junction_deviation: float = 0.01
     profile: str = "trapezoid"
     seed: int = 0
+    end_tolerance: Optional[float] = None
     description: str = ""
 
     def __post_init__(self):
         _validate_machine(self, where=f"machine {self.name!r}")
+
+    @property
+    def settled_tolerance(self) -> float:
+        """The end-point tolerance in effect, mm: ``end_tolerance``, or by default 0.01 mm plus
+        what P control alone may stand off by under the axes' constant disturbances: the step
+        load and Coulomb friction hold it (|load| + |friction|) / Kp away (with a quarter more
+        for stick-slip against the encoder's steps, and two of those steps). No controller
+        has to do better than the baseline's statics."""
+        if self.end_tolerance is not None:
+            return self.end_tolerance
+        offsets = [1.25 * (abs(a.load_step) + abs(a.coulomb) + abs(a.load_sine)) / a.kp + 2 * a.encoder_resolution
+                   for a in self.axes if a.kp > 0]
+        return 0.01 + max(offsets, default=0.0)
 
     @property
     def axis_names(self) -> str:
@@ -189,10 +215,43 @@ class Machine:
         axes = tuple(dataclasses.replace(a, **changes) if a.name == name else a for a in self.axes)
         return dataclasses.replace(self, axes=axes)
 
+    def following_error_limits(self, axis: Axis) -> tuple[float, float, float]:
+        """The following-error limits of an axis: ``(ferror, min_ferror, speed)``, mm, mm, mm/s.
+
+        The axis's own values where it has them. Otherwise derived from its P loop (gain
+        K = Kp kv, 1/s): P control alone lags a ramp at speed v by v/K and, when a move stops
+        at the acceleration limit a, stands a/K^2 short of its end, so twice those leave P
+        (the baseline) room and still catch a run that goes wrong:
+        ``ferror = 2 (v_max/K + a/K^2)`` at ``v_max`` and ``min_ferror = 2 a/K^2``. Without an
+        acceleration limit (the paper's presets) the reference jumps to full speed and stops
+        dead, so the limit does not scale with speed: ``min_ferror = ferror``. Infinite
+        values (or an axis without a P loop) mean no limit: ``(0, 0, 0)`` for the core.
+        """
+        speed = axis.max_velocity if math.isfinite(axis.max_velocity) else max(self.rapid_rate, self.max_feed)
+        gain = axis.kp * axis.kv
+        accel = axis.max_acceleration if math.isfinite(axis.max_acceleration) else 0.0
+        if gain > 0:
+            ferror = 2.0 * (speed / gain + accel / gain**2) if axis.ferror is None else axis.ferror
+            if axis.min_ferror is not None:
+                min_ferror = axis.min_ferror
+            else:
+                min_ferror = 2.0 * accel / gain**2 if accel > 0 else ferror
+        else:
+            ferror = math.inf if axis.ferror is None else axis.ferror
+            min_ferror = ferror if axis.min_ferror is None else axis.min_ferror
+        if not math.isfinite(ferror):
+            return 0.0, 0.0, 0.0
+        return ferror, min(min_ferror, ferror), speed
+
     def to_core(self) -> _core.MachineModel:
         """The C++ core's view of this machine."""
         m = _core.MachineModel()
-        m.axes = [a.to_core() for a in self.axes]
+        axes = []
+        for axis in self.axes:
+            core = axis.to_core()
+            core.ferror_mm, core.min_ferror_mm, core.ferror_speed_mm_s = self.following_error_limits(axis)
+            axes.append(core)
+        m.axes = axes
         m.ts, m.substep, m.seed = self.ts, self.substep, self.seed
         return m
 
@@ -275,7 +334,7 @@ class Machine:
 
 def _coerce(value, f, where):
     kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
-    if kind == "float":
+    if kind in ("float", "Optional[float]"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             if isinstance(value, str) and value.strip().lower() in ("inf", "infinity", "none"):
                 return math.inf
@@ -320,8 +379,14 @@ def _validate_machine(m: Machine, where: str) -> None:
         for name in ("viscous", "load_step", "load_sine"):
             if not math.isfinite(getattr(a, name)):
                 bad(f"{pre}.{name}", "must be finite")
+        for name in ("ferror", "min_ferror"):
+            v = getattr(a, name)
+            if v is not None and (not (v > 0) or math.isnan(v)):
+                bad(f"{pre}.{name}", f"must be a positive number of mm (inf: no limit), got {v!r}")
         if a.plant_order not in (1, 2):
             bad(f"{pre}.plant_order", f"must be 1 or 2, got {a.plant_order!r}")
+    if m.end_tolerance is not None and (not (m.end_tolerance > 0) or not math.isfinite(m.end_tolerance)):
+        bad("machine.end_tolerance", f"must be a positive finite number of mm, got {m.end_tolerance!r}")
     for name in ("ts", "substep", "rapid_rate", "max_feed", "junction_deviation"):
         v = getattr(m, name)
         if not (v > 0) or not math.isfinite(v):

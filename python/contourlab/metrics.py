@@ -11,9 +11,13 @@ import numpy as np
 class Metrics:
     """One run's figures, the fields of the metrics JSON.
 
-    All lengths in mm, times in s, commands in V. ``contour_error_max_steady_mm`` is the
-    largest contour error over the feed-move samples (G1-G3) in the second half of the total
-    feed-move time (rapids and dwells excluded): the steady state the paper reports.
+    All lengths in mm, times in s, commands in V. ``contour_error_max_mm`` is the largest
+    contour error of the run (rapids measured against the rapids as programmed, the settling
+    after the program included); ``contour_error_rms_mm`` is over the feed-move samples
+    (G1-G3) only; ``contour_error_max_steady_mm`` is the largest contour error over the
+    feed-move samples in the second half of the total feed-move time: the steady state the
+    paper reports (0 when the program has no feed move). ``end_error_mm`` is how far from the
+    program's end point the tool settled.
     """
 
     program: str
@@ -29,6 +33,7 @@ class Metrics:
     contour_error_max_steady_mm: float
     tracking_error_max_mm: float
     command_max_v: float
+    end_error_mm: float = 0.0
 
     def to_dict(self) -> dict:
         """The JSON object of this run."""
@@ -57,10 +62,13 @@ def steady_mask(feed_move: np.ndarray) -> np.ndarray:
 
 
 def contour_statistics(contour_error: np.ndarray, feed_move: np.ndarray) -> tuple[float, float, float]:
-    """Max, RMS and steady max of the contour error (mm) over a run's samples."""
+    """Max (every sample), RMS (feed-move samples) and steady max of the contour error, mm."""
     ce = np.asarray(contour_error, dtype=float)
+    feed_move = np.asarray(feed_move, dtype=bool)
     if ce.size == 0:
         return 0.0, 0.0, 0.0
     steady = steady_mask(feed_move)
     steady_max = float(ce[steady].max()) if steady.any() else 0.0
-    return float(ce.max()), float(np.sqrt(np.mean(ce * ce))), steady_max
+    feed = ce[feed_move]
+    rms = float(np.sqrt(np.mean(feed * feed))) if feed.size else 0.0
+    return float(ce.max()), rms, steady_max

@@ -2,6 +2,10 @@
 matched and mismatched X-Y table, under every controller, plus the same on a realistic
 machine and the weight sweep of the paper's Fig. 8.
 
+The RHC runs twice over: as the paper has it (the P base loop and the contour error alone in
+the cost, ``rhc-ref/P`` and ``rhc-foot/P`` with each estimator), and as contourlab runs it by
+default (``rhc``: the foot estimator, the velocity-feedforward base loop and the lag term).
+
 :func:`run_paper` simulates everything and returns a :class:`PaperResult` (the runs and their
 metrics); :func:`paper_table` and :func:`realistic_table` format it, :func:`write_figures`
 draws the PNGs:
@@ -21,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import DEFAULT_INTEGRAL, DEFAULT_R, ControllerSpec, rhc_settings
+from .controllers import RHC_DEFAULTS, SUGGESTED_INTEGRAL, ControllerSpec
 from .machine import Machine
 
 #: The paper's two programs, as shipped in ``gcode/paper``.
@@ -30,18 +34,22 @@ PROGRAMS = ("line", "circle")
 MACHINES = ("paper-xy", "paper-xy-mismatch")
 #: The realistic machine of the second table.
 REALISTIC_MACHINE = "paper-xy-realistic"
-#: Every controller, rhc once per estimator.
+#: The paper's RHC: the P base loop, and the contour error alone in the cost.
+PAPER_RHC = dict(lag=0.0, feedforward=False)
+#: (label, spec) of every controller: the paper's RHC with each estimator, and contourlab's.
 SPECS = (
-    ControllerSpec("p"),
-    ControllerSpec("pff"),
-    ControllerSpec("ccc"),
-    ControllerSpec("rhc", "reference"),
-    ControllerSpec("rhc", "foot"),
+    ("p", ControllerSpec("p")),
+    ("pff", ControllerSpec("pff")),
+    ("ccc", ControllerSpec("ccc")),
+    ("rhc-ref/P", ControllerSpec("rhc", "reference", **PAPER_RHC)),
+    ("rhc-foot/P", ControllerSpec("rhc", "foot", **PAPER_RHC)),
+    ("rhc", ControllerSpec("rhc")),
 )
 #: The realistic table adds the RHC with integral action (friction and the step load are
 #: what it is for).
-REALISTIC_SPECS = SPECS + (ControllerSpec("rhc", "foot", integral=DEFAULT_INTEGRAL),)
-#: Fig. 8: Q = S values of the sweep, 1/mm^2 (R = DEFAULT_R), on the matched circle.
+REALISTIC_SPECS = SPECS + (("rhc+I", ControllerSpec("rhc", integral=SUGGESTED_INTEGRAL)),)
+#: Fig. 8: Q = S values of the sweep of the paper's RHC, 1/mm^2 (R = RHC_DEFAULTS.r), on the
+#: matched circle.
 SWEEP_WEIGHTS = (1.0, 10.0, 100.0, 1000.0, 2000.0)
 SWEEP_MACHINE = "paper-xy"
 
@@ -69,22 +77,19 @@ class PaperRun:
     experiment: str  # "paper", "realistic" or "sweep"
     program: str
     machine: str
+    label: str  # as the tables print it: p, pff, ccc, rhc-ref/P, rhc-foot/P, rhc, rhc+I
     spec: ControllerSpec
     run: object  # contourlab.simulation.Run
-
-    @property
-    def label(self) -> str:
-        """Controller label as the tables print it (``rhc-foot+I`` with integral action)."""
-        return self.spec.label + ("+I" if self.spec.integral else "")
 
     def to_dict(self) -> dict:
         """The run's metrics object for ``--json``, naming program, machine and controller."""
         d = self.run.metrics.to_dict()
         d.update(experiment=self.experiment, program=f"paper/{self.program}.nc", machine=self.machine,
-                 controller=self.spec.name, estimator=self.spec.estimator)
+                 label=self.label, controller=self.spec.name, estimator=self.run.metrics.estimator)
         if self.spec.name == "rhc":
-            st = rhc_settings(self.spec)
-            d.update(horizon=st["horizon"], q=st["q"], s=st["s"], r=st["r"], integral=st["integral"])
+            st = self.spec.rhc_settings()
+            d.update(horizon=st.horizon, q=st.q, s=st.s, lag=st.lag, r=st.r, integral=st.integral,
+                     feedforward=st.feedforward)
         return d
 
 
@@ -129,27 +134,28 @@ def run_paper(*, realistic: bool = True, sweep: bool = True, keep: bool = True, 
     result = PaperResult()
     programs = {name: load_program(name) for name in PROGRAMS}
 
-    def do(experiment, prog, machine_name, spec):
+    def do(experiment, prog, machine_name, label, spec):
         key = (prog, machine_name)
         if key not in result.planned:
             result.planned[key] = plan(programs[prog], Machine.preset(machine_name))
         if progress:
-            progress(f"{experiment}: {prog} on {machine_name} under {spec.label}")
+            progress(f"{experiment}: {prog} on {machine_name} under {label}")
         run = simulate(result.planned[key], spec, keep=keep)
-        result.runs.append(PaperRun(experiment, prog, machine_name, spec, run))
+        result.runs.append(PaperRun(experiment, prog, machine_name, label, spec, run))
 
     for prog in PROGRAMS:
         for machine_name in MACHINES:
-            for spec in SPECS:
-                do("paper", prog, machine_name, spec)
+            for label, spec in SPECS:
+                do("paper", prog, machine_name, label, spec)
     if realistic:
         for prog in PROGRAMS:
-            for spec in REALISTIC_SPECS:
-                do("realistic", prog, REALISTIC_MACHINE, spec)
+            for label, spec in REALISTIC_SPECS:
+                do("realistic", prog, REALISTIC_MACHINE, label, spec)
     if sweep:
         for estimator in ("reference", "foot"):
             for w in SWEEP_WEIGHTS:
-                do("sweep", "circle", SWEEP_MACHINE, ControllerSpec("rhc", estimator, q=w, s=w, r=DEFAULT_R))
+                spec = ControllerSpec("rhc", estimator, q=w, s=w, r=RHC_DEFAULTS.r, **PAPER_RHC)
+                do("sweep", "circle", SWEEP_MACHINE, f"rhc-{estimator}/P", spec)
     return result
 
 
@@ -175,18 +181,18 @@ def _ratio(a: float, b: float) -> str:
 
 def paper_table(result: PaperResult) -> str:
     """Steady contour error (mm) of every controller on the four paper experiments, and the
-    ratios the paper reports (P over RHC) plus pff over rhc-foot."""
-    labels = [s.label for s in SPECS]
-    headers = ["program", "machine"] + labels + ["p/rhc-ref", "p/rhc-foot", "pff/rhc-foot"]
+    ratios the paper reports (P over its RHC), P and pff over contourlab's rhc."""
+    labels = [label for label, _ in SPECS]
+    headers = ["program", "machine"] + labels + ["p/rhc-ref/P", "p/rhc-foot/P", "p/rhc", "pff/rhc"]
     rows = []
     for prog in PROGRAMS:
         for machine_name in MACHINES:
             e = {lab: result.steady(prog, machine_name, lab) for lab in labels}
             rows.append([prog, machine_name] + [_fmt(e[lab]) for lab in labels]
-                        + [_ratio(e["p"], e["rhc-reference"]), _ratio(e["p"], e["rhc-foot"]),
-                           _ratio(e["pff"], e["rhc-foot"])])
-    title = ("paper experiments (30 m/min): steady contour error, mm "
-             "(max over the second half of the feed moves)")
+                        + [_ratio(e["p"], e["rhc-ref/P"]), _ratio(e["p"], e["rhc-foot/P"]), _ratio(e["p"], e["rhc"]),
+                           _ratio(e["pff"], e["rhc"])])
+    title = ("paper experiments (30 m/min): steady contour error, mm (max over the second half of the feed "
+             "moves); rhc-*/P: the paper's RHC (P base, contour cost), rhc: contourlab's default")
     return title + "\n" + _grid(headers, rows)
 
 
@@ -209,7 +215,7 @@ def realistic_table(result: PaperResult) -> str:
 
 def sweep_table(result: PaperResult) -> str:
     """Fig. 8's sweep as numbers: steady contour error per Q = S and estimator."""
-    headers = ["Q = S (1/mm^2)"] + [f"rhc-{e}" for e in ("reference", "foot")]
+    headers = ["Q = S (1/mm^2)"] + [f"rhc-{e}/P" for e in ("reference", "foot")]
     rows = []
     runs = result.select("sweep")
     for w in SWEEP_WEIGHTS:
@@ -218,7 +224,7 @@ def sweep_table(result: PaperResult) -> str:
             r = next(x for x in runs if x.spec.estimator == est and x.spec.q == w)
             cells.append(_fmt(r.run.metrics.contour_error_max_steady_mm))
         rows.append(cells)
-    return (f"weight sweep (Fig. 8): circle on {SWEEP_MACHINE}, R = {DEFAULT_R:g} 1/V^2, steady contour error, mm\n"
+    return (f"weight sweep (Fig. 8): circle on {SWEEP_MACHINE}, R = {RHC_DEFAULTS.r:g} 1/V^2, steady contour error, mm\n"
             + _grid(headers, rows))
 
 
@@ -243,7 +249,7 @@ def write_figures(result: PaperResult, out_dir) -> list[Path]:
     for prog in PROGRAMS:
         for machine_name in MACHINES:
             runs = {r.label: r.run for r in result.select("paper", prog, machine_name)}
-            shown = [lab for lab in ("p", "rhc-reference", "rhc-foot") if lab in runs]
+            shown = [lab for lab in ("p", "rhc-ref/P", "rhc-foot/P", "rhc") if lab in runs]
             path = out / f"fig{number}_{prog}_{machine_name}.png"
             plot_runs(path, result.planned[(prog, machine_name)], [runs[lab] for lab in shown], names=shown,
                       title=f"Fig. {number}: {prog} at 30 m/min on {machine_name}, P against RHC")
@@ -265,7 +271,7 @@ def _plot_sweep(result: PaperResult, path: Path, dpi: int = 120) -> None:
     fig = Figure(figsize=(11, 4.2), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2, sharey=True)
-    fig.suptitle(f"Fig. 8: circle contour error for several Q = S (R = {DEFAULT_R:g} 1/V^2) on {SWEEP_MACHINE}")
+    fig.suptitle(f"Fig. 8: circle contour error for several Q = S (R = {RHC_DEFAULTS.r:g} 1/V^2) on {SWEEP_MACHINE}")
     p_run = next((r.run for r in result.select("paper", "circle", SWEEP_MACHINE) if r.label == "p"), None)
     for ax, est in zip(axes, ("reference", "foot")):
         if p_run is not None:
@@ -275,11 +281,11 @@ def _plot_sweep(result: PaperResult, path: Path, dpi: int = 120) -> None:
                 continue
             ax.plot(r.run.t, np.maximum(r.run.contour_error, 1e-7), lw=0.9, label=f"Q = S = {r.spec.q:g}")
         ax.set_yscale("log")
-        if p_run is not None and np.any(p_run.extra.get("feed_move", [])):
+        if p_run is not None and np.any(p_run.feed_move):
             # The circle itself (the rapid and the dwell before it are not the experiment).
-            t_move = p_run.t[p_run.extra["feed_move"]]
+            t_move = p_run.t[p_run.feed_move]
             ax.set_xlim(t_move[0] - 0.05, t_move[-1] + 0.01)
-        ax.set_title(f"rhc-{est}", fontsize=10)
+        ax.set_title(f"rhc-{est}/P (the paper's RHC)", fontsize=10)
         ax.set_xlabel("time (s)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)

@@ -116,24 +116,14 @@ def magnified_path(planned, run, magnification: float, max_points: int = PLOT_MA
     program = planned.program
     pad = np.asarray(program.start[0] if len(program) else np.zeros(3), dtype=float)
     p3 = _positions3(run, planned.machine, pad)[steps]
-    feed_move = run.extra.get("feed_move")
-    feed_move = np.ones(n, dtype=bool) if feed_move is None else np.asarray(feed_move, dtype=bool)
-    segment = run.segment if run.segment is not None else np.zeros(n, dtype=np.int32)
+    feed_move = np.asarray(run.feed_move, dtype=bool) if run.feed_move.size == n else np.ones(n, dtype=bool)
     out = np.full((steps.size, 3), np.nan)
-    path = planned.path
-    last_seg, last_s = -1, 0.0
-    for j, k in enumerate(steps):
-        if not feed_move[k]:
-            continue
-        seg = int(segment[k])
-        # The planned block is a good hint (the tool lags the reference by its tracking error,
-        # and nearest() walks the path as far as that); within a block keep the last foot's
-        # arc length so multi-turn arcs stay on the right turn.
-        hint_s = last_s if seg == last_seg else 0.0
-        foot = path.nearest(p3[j], seg, hint_s)
-        last_seg, last_s = foot.segment, foot.s
-        f = np.asarray(foot.point, dtype=float).reshape(3)
-        out[j] = f + magnification * (p3[j] - f)
+    if run.foot_segment is None:
+        return steps, out
+    # The run's own foot points: the same stretch of path its contour error was measured on.
+    feet = planned.path.points(run.foot_segment[steps], run.foot_arc[steps])
+    drawn = feed_move[steps]
+    out[drawn] = feet[drawn] + magnification * (p3[drawn] - feet[drawn])
     return steps, out
 
 
@@ -231,7 +221,7 @@ def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None,
             xy = _strips_with_breaks(pts[:, [a, b]], offsets, rapid == is_rapid)
             if xy.shape[0]:
                 ax.plot(xy[:, 0], xy[:, 1], zorder=1, **style)
-        fm = run.extra.get("feed_move")
+        fm = run.feed_move if run.feed_move.size == run.t.size else None
         ce = run.contour_error
         ce_feed = ce[fm] if fm is not None and np.any(fm) else ce
         err = float(ce_feed.max()) if ce_feed.size else 0.0

@@ -59,6 +59,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from .program import ARC_CCW, ARC_CW, LINE, RAPID
+from .run_chunk import RunChunk, run_slice
 
 #: Most points of the static programmed path; finer arcs and lines are thinned to fit.
 PATH_MAX_POINTS = 200_000
@@ -431,33 +432,31 @@ class Recording:
 
         Returns
         -------
-        callable(dict)
-            Takes simulate's chunk dict (``step0``, ``t``, ``reference``, ``position``,
-            ``velocity``, ``command``, ``contour_error``, ``feed``).
+        callable(RunChunk)
+            Takes simulate's chunks.
         """
         try:
             name = self.name_of(spec)
         except KeyError:
             name = self.add_controller(spec)
 
-        def on_chunk(chunk: dict) -> None:
+        def on_chunk(chunk: RunChunk) -> None:
             self.log_chunk(name, chunk)
 
         return on_chunk
 
-    def log_chunk(self, name: str, chunk: dict) -> None:
-        """Log one simulation chunk of run ``name`` (simulate's ``on_chunk`` dict).
+    def log_chunk(self, name: str, chunk: RunChunk) -> None:
+        """Log one simulation chunk of run ``name``.
 
         Parameters
         ----------
         name : str
             Entity name of a declared run.
-        chunk : dict
-            ``step0`` (int, first step), ``position``, ``reference``, ``velocity``, ``command``
-            (n, q) in mm, mm, mm/s, V; ``contour_error`` (n,) mm; ``feed`` (n,) mm/s.
+        chunk : RunChunk
+            Its steps (simulate's ``on_chunk`` argument).
         """
         self._check_open()
-        data = {k: chunk[k] if k == "step0" else np.asarray(chunk[k], dtype=float)
+        data = {k: chunk.step0 if k == "step0" else np.asarray(getattr(chunk, k), dtype=float)
                 for k in ("step0", "position", "reference", "velocity", "command", "contour_error", "feed")}
         with _sigint_deferred():
             self._log_chunk_now(name, data)
@@ -481,10 +480,7 @@ class Recording:
         # In simulation-sized chunks: bounded temporaries, and the file's chunks look alike
         # whether a run was streamed or logged afterwards.
         for a in range(0, run.t.shape[0], LOG_RUN_CHUNK_STEPS):
-            b = a + LOG_RUN_CHUNK_STEPS
-            self.log_chunk(name, {"step0": a, "position": run.position[a:b], "reference": run.reference[a:b],
-                                  "velocity": run.velocity[a:b], "command": run.command[a:b],
-                                  "contour_error": run.contour_error[a:b], "feed": run.feed[a:b]})
+            self.log_chunk(name, run_slice(run, a, a + LOG_RUN_CHUNK_STEPS))
         self.log_metrics(name, run.metrics)
 
     def log_metrics(self, spec, metrics) -> None:

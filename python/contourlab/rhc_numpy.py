@@ -1,6 +1,6 @@
 """A plain numpy implementation of the receding-horizon LQ contouring controller.
 
-It mirrors the C++ ``RhcController`` (DESIGN.md section 5) line by line, without any of its
+It mirrors the C++ ``RhcController`` (docs/design.md section 5) line by line, without any of its
 structure exploited, so that it can serve as the oracle of the correctness tests and as the
 baseline of the step-time benchmark. Two solvers of the same finite-horizon problem:
 
@@ -16,10 +16,13 @@ The model, for stages i = 0..N (stage 0 is step k):
     y(i)   = C(i) x(i) + d(i)
     J      = y(N)^T S y(N) + sum_{i=0}^{N-1} [y(i)^T Q y(i) + u(i)^T R u(i)]
 
-With the paper's model, A(i) = Abar = A - B Kp_sel, w(i) = B Kp R(i), y = eps, C(i) = -M(i) S_p,
-d(i) = M(i) Rc(i) (see :func:`closed_loop_model` and :func:`contour_output`); integral
-action is the same problem with an augmented state (:func:`augment_integral`).
-Units: positions mm, velocities mm/s, inputs V, Q and S 1/mm^2, R 1/V^2.
+With the controller's model, A(i) = Abar = A - B Kp_sel and w(i) = B (Kp R(i) + f(i)) (f the
+velocity feedforward of the base loop, or 0), and the output stacks the contour and the lag
+error, y = [eps; l] (see :func:`closed_loop_model` and :func:`stage_output`):
+eps = M (Rc - P), l = T (Rc + lag t - P), M = I - t t^T, T = t t^T, weighted by
+Q = blockdiag(q I, L I) and S = blockdiag(s I, L I) (:func:`stage_weights`); integral action
+is the same problem with an augmented state (:func:`augment_integral`).
+Units: positions mm, velocities mm/s, inputs V, Q, S and L 1/mm^2, R 1/V^2.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ import numpy as np
 __all__ = [
     "closed_loop_model",
     "contour_output",
+    "stage_output",
+    "stage_weights",
     "augment_integral",
     "rhc_input",
     "rhc_input_dense",
@@ -97,8 +102,51 @@ def contour_output(tangent, rc):
     return C, M @ np.asarray(rc, dtype=float)
 
 
-def rhc_problem(A_bar, B, Kp, reference, tangent, rc=None):
-    """Stage sequences of the paper's problem from a reference window.
+def stage_output(tangent, rc, lag=0.0):
+    """The stacked output y = [eps; l] = C x + d of one stage.
+
+    eps = M (Rc - P) (contour error) and l = T (Rc + lag t - P) (lag error), with
+    M = I - t t^T, T = t t^T.
+
+    Parameters
+    ----------
+    tangent : (q,) array_like
+        Path tangent at the stage (normalised here; zero: M = I, T = 0).
+    rc : (q,) array_like
+        The stage's linearisation point Rc, mm.
+    lag : float
+        Arc length from Rc forward to the reference, mm.
+
+    Returns
+    -------
+    C : (2q, 2q) ndarray
+    d : (2q,) ndarray, mm
+    """
+    C_eps, d_eps = contour_output(tangent, rc)
+    t = np.asarray(tangent, dtype=float)
+    norm = np.linalg.norm(t)
+    t = t / norm if norm > 1e-12 else np.zeros_like(t)
+    q = t.size
+    T = np.outer(t, t)
+    C_lag = np.zeros((q, 2 * q))
+    C_lag[:, 0::2] = -T
+    d_lag = T @ np.asarray(rc, dtype=float) + lag * t
+    return np.vstack([C_eps, C_lag]), np.concatenate([d_eps, d_lag])
+
+
+def stage_weights(q_weight, s_weight, lag_weight, axes, integral=0.0):
+    """Stage and terminal output weights of the stacked output, (2q or 3q square) ndarrays.
+
+    Q = blockdiag(q I, L I) and S = blockdiag(s I, L I), with blockdiag(.., W I) appended for
+    the integrators of :func:`augment_integral` when ``integral`` > 0.
+    """
+    blocks_q = [q_weight, lag_weight] + ([integral] if integral > 0 else [])
+    blocks_s = [s_weight, lag_weight] + ([integral] if integral > 0 else [])
+    return np.diag(np.repeat(blocks_q, axes)), np.diag(np.repeat(blocks_s, axes))
+
+
+def rhc_problem(A_bar, B, Kp, reference, tangent, rc=None, lag=None, feedforward_gain=None):
+    """Stage sequences of the controller's problem from a reference window.
 
     Parameters
     ----------
@@ -110,30 +158,40 @@ def rhc_problem(A_bar, B, Kp, reference, tangent, rc=None):
     rc : (N+1, q) array_like, optional
         Linearisation points Rc(k..k+N), mm (default: the reference, the ``reference``
         estimator).
+    lag : (N+1,) array_like, optional
+        Arc length from Rc(i) forward to R(i), mm (default 0).
+    feedforward_gain : (q,) array_like, optional
+        1 / (Ts kv) per axis, V/mm, of the base loop's velocity feedforward
+        f(i) = (R(i+1) - R(i)) / (Ts kv) (default: none, the paper's P base).
 
     Returns
     -------
     A_seq : list of N (2q, 2q) ndarrays
     w_seq : (N, 2q) ndarray, mm and mm/s
-    C_seq : list of N+1 (q, 2q) ndarrays
-    d_seq : (N+1, q) ndarray, mm
+    C_seq : list of N+1 (2q, 2q) ndarrays (the stacked output, :func:`stage_output`)
+    d_seq : (N+1, 2q) ndarray, mm
     """
     reference = np.asarray(reference, dtype=float)
     tangent = np.asarray(tangent, dtype=float)
     rc = reference if rc is None else np.asarray(rc, dtype=float)
     n_stages = reference.shape[0]
-    outputs = [contour_output(tangent[i], rc[i]) for i in range(n_stages)]
+    lag = np.zeros(n_stages) if lag is None else np.asarray(lag, dtype=float)
+    outputs = [stage_output(tangent[i], rc[i], lag[i]) for i in range(n_stages)]
     C_seq = [c for c, _ in outputs]
     d_seq = np.array([d for _, d in outputs])
-    w_seq = (B @ (Kp[:, None] * reference[:-1].T)).T
+    base = Kp[:, None] * reference[:-1].T
+    if feedforward_gain is not None:
+        base = base + np.asarray(feedforward_gain, dtype=float)[:, None] * np.diff(reference, axis=0).T
+    w_seq = (B @ base).T
     return [A_bar] * (n_stages - 1), w_seq, C_seq, d_seq
 
 
 def augment_integral(A_seq, B, w_seq, C_seq, d_seq, ts):
     """The same problem with the integrated contour error z (mm s) appended to the state.
 
-    z(i+1) = z(i) + ts (C(i) x(i) + d(i)); the augmented output is y = [eps; z], so give the
-    solvers Q = blockdiag(q I, W I) and S = blockdiag(s I, W I) for an integral weight W.
+    z(i+1) = z(i) + ts eps(i), eps(i) the contour rows (the first q) of the stacked output
+    C(i) x(i) + d(i); the augmented output is y = [eps; l; z], so give the solvers the
+    weights of :func:`stage_weights` with ``integral`` = W.
 
     Returns
     -------
@@ -145,16 +203,18 @@ def augment_integral(A_seq, B, w_seq, C_seq, d_seq, ts):
     for i, A in enumerate(A_seq):
         Ai = np.zeros((nx + q, nx + q))
         Ai[:nx, :nx] = A
-        Ai[nx:, :nx] = ts * C_seq[i]
+        Ai[nx:, :nx] = ts * np.asarray(C_seq[i])[:q]
         Ai[nx:, nx:] = np.eye(q)
         A_aug.append(Ai)
-        w_aug.append(np.concatenate([w_seq[i], ts * d_seq[i]]))
+        w_aug.append(np.concatenate([w_seq[i], ts * np.asarray(d_seq[i])[:q]]))
     B_aug = np.vstack([B, np.zeros((q, q))])
     C_aug, d_aug = [], []
     for i, C in enumerate(C_seq):
-        Ci = np.zeros((2 * q, nx + q))
-        Ci[:q, :nx] = C
-        Ci[q:, nx:] = np.eye(q)
+        C = np.asarray(C)
+        p = C.shape[0]
+        Ci = np.zeros((p + q, nx + q))
+        Ci[:p, :nx] = C
+        Ci[p:, nx:] = np.eye(q)
         C_aug.append(Ci)
         d_aug.append(np.concatenate([d_seq[i], np.zeros(q)]))
     return A_aug, B_aug, np.array(w_aug), C_aug, np.array(d_aug)

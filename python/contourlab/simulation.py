@@ -1,7 +1,9 @@
 """Simulate a planned program: stream its samples through the C++ fixed-rate loop.
 
 ``simulate(planned, spec)`` returns a :class:`Run`: the arrays a user looks at (kept unless
-``keep=False``, for huge programs) and the :class:`~contourlab.metrics.Metrics`.
+``keep=False``, for huge programs) and the :class:`~contourlab.metrics.Metrics`. A run that
+faults (following error, a non-finite state) or does not settle at the program's end point
+raises a :class:`~contourlab.errors.RunFault` naming the time, the axis and the G-code line.
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ import numpy as np
 
 from . import _core
 from .controllers import ControllerSpec, make_controller
-from .errors import DivergenceError, OptionError
+from .errors import DivergenceError, EndPointError, FollowingErrorFault, OptionError
 from .metrics import Metrics, contour_statistics
 from .program import ARC_CCW, ARC_CW, LINE
+from .run_chunk import RunChunk
 
 #: Longest run simulated, control steps: its per-step contour error and time columns stay
 #: in memory (17 bytes a step), so 50 M steps (about 14 h at 1 kHz) cost under 1 GB.
@@ -25,6 +28,9 @@ MAX_STEPS = 50_000_000
 #: Steps simulated per call into the core: big enough to amortise the call, small enough
 #: that memory stays bounded and progress moves.
 CHUNK_STEPS = 65536
+
+#: Time constants of the slowest P loop a run goes on after the program's last sample.
+SETTLE_TIME_CONSTANTS = 8.0
 
 
 @dataclass
@@ -39,15 +45,19 @@ class Run:
         The run's figures.
     t : (n,) float64
         Sample times, s.
+    contour_error : (n,) float64
+        Distance from the true position to its foot point on the exact programmed path, mm.
+    feed_move : (n,) bool
+        Samples whose reference is on a feed move (G1-G3).
     reference, position, velocity, command : (n, q) float64 or None
         Axis commands R (mm), true positions (mm), velocities (mm/s) and velocity commands (V);
         None when the run was made with ``keep=False``.
-    contour_error : (n,) float64
-        Distance from the true position to the exact programmed path, mm.
     feed : (n,) float64 or None
         Planned path speed, mm/s.
     segment : (n,) int32 or None
-        Program block of every sample.
+        Program block of every sample's reference.
+    foot_segment, foot_arc : (n,) int32 and float64, or None
+        The true position's foot point: program block and arc length in it (mm).
     axis_names : str
         Axis letters, the column order of the (n, q) arrays.
     """
@@ -56,14 +66,16 @@ class Run:
     metrics: Metrics
     t: np.ndarray
     contour_error: np.ndarray
+    feed_move: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     reference: np.ndarray | None = None
     position: np.ndarray | None = None
     velocity: np.ndarray | None = None
     command: np.ndarray | None = None
     feed: np.ndarray | None = None
     segment: np.ndarray | None = None
+    foot_segment: np.ndarray | None = None
+    foot_arc: np.ndarray | None = None
     axis_names: str = ""
-    extra: dict = field(default_factory=dict)
 
     @property
     def tracking_error(self) -> np.ndarray | None:
@@ -80,8 +92,43 @@ def settle_time(machine) -> float:
     machine has not finished the path. Eight time constants 1/(Kp kv) of the slowest P loop
     bring that lag down by e^-8 (13 mm becomes 4 um at the paper's gains).
     """
-    gains = [a.kp * a.kv for a in machine.axes if a.kp > 0]
-    return 8.0 / min(gains) if gains else 0.0
+    lag = machine.to_core().lag_time_constant
+    return SETTLE_TIME_CONSTANTS * lag if np.isfinite(lag) else 0.0
+
+
+class _Accumulator:
+    """The whole-run arrays and running extremes, filled chunk by chunk."""
+
+    _KEPT = ("reference", "position", "velocity", "command", "feed", "segment", "foot_segment", "foot_arc")
+
+    def __init__(self, total: int, q: int, keep: bool):
+        self.t = np.empty(total)
+        self.contour_error = np.empty(total)
+        self.feed_move = np.empty(total, dtype=bool)
+        self.kept = {}
+        if keep:
+            for name in ("reference", "position", "velocity", "command"):
+                self.kept[name] = np.empty((total, q))
+            self.kept["feed"] = np.empty(total)
+            self.kept["foot_arc"] = np.empty(total)
+            for name in ("segment", "foot_segment"):
+                self.kept[name] = np.empty(total, dtype=np.int32)
+        self.tracking_max = 0.0
+        self.command_max = 0.0
+        self.last_position = None
+
+    def add(self, chunk: RunChunk) -> None:
+        sl = slice(chunk.step0, chunk.step0 + len(chunk))
+        self.t[sl] = chunk.t
+        self.contour_error[sl] = chunk.contour_error
+        self.feed_move[sl] = chunk.feed_move
+        if len(chunk):
+            err = np.sqrt((chunk.tracking_error**2).sum(axis=1))
+            self.tracking_max = max(self.tracking_max, float(err.max()))
+            self.command_max = max(self.command_max, float(np.abs(chunk.command).max()))
+            self.last_position = chunk.position[-1].copy()
+        for name, arr in self.kept.items():
+            arr[sl] = getattr(chunk, name)
 
 
 def simulate(
@@ -90,7 +137,7 @@ def simulate(
     *,
     keep: bool = True,
     progress: Callable[[int, int], None] | None = None,
-    on_chunk: Callable[[dict], None] | None = None,
+    on_chunk: Callable[[RunChunk], None] | None = None,
     chunk_steps: int = CHUNK_STEPS,
     settle_s: float | None = None,
 ) -> Run:
@@ -103,17 +150,15 @@ def simulate(
     spec : ControllerSpec, optional
         Controller and tuning; P control by default.
     keep : bool
-        Keep the per-step arrays (reference, position, velocity, command); otherwise only
-        the contour error and feed-move mask stay in memory.
+        Keep the per-step arrays (reference, position, velocity, command, foot point);
+        otherwise only the contour error and feed-move mask stay in memory.
     progress : callable(done_steps, total_steps), optional
         Called after every chunk.
-    on_chunk : callable(dict), optional
-        Called after every chunk with its arrays: ``step0`` (int), ``t`` (n,), ``reference``,
-        ``position``, ``velocity``, ``command`` (n, q), ``contour_error``, ``feed`` (n,),
-        ``segment`` (n,). Recorders stream from here, so an interrupted run keeps what
-        was simulated.
+    on_chunk : callable(RunChunk), optional
+        Called after every chunk with its arrays. Recorders stream from here, so an
+        interrupted run keeps what was simulated.
     chunk_steps : int
-        Steps per call into the core.
+        Steps per call into the core (the results do not depend on it).
     settle_s : float, optional
         Time the run goes on after the program's last sample, the reference holding the end
         point, so lagging axes finish the path, s (default :func:`settle_time`).
@@ -124,22 +169,23 @@ def simulate(
 
     Raises
     ------
+    FollowingErrorFault
+        An axis's following error passed its limit (the machine's FERROR / MIN_FERROR).
     DivergenceError
-        If the state or the command left the sane bound (|tracking error| > 1000 mm or not
-        finite): the controller is unstable on this machine.
+        The state or the command became non-finite (or, on an axis without a following-error
+        limit, the tracking error passed 1000 mm): the controller is unstable on this machine.
+    EndPointError
+        The run settled farther than ``machine.settled_tolerance`` from the program's end point.
     OptionError
         If the run would exceed :data:`MAX_STEPS` control steps.
     """
     spec = spec or ControllerSpec()
     machine = planned.machine
     program = planned.program
-    controller = make_controller(spec, machine)
     start = program.start[0] if len(program) else np.zeros(3)
-    sim = _core.Simulation(machine.to_core(), planned.path, controller, np.asarray(start, dtype=float))
+    sim = _core.Simulation(machine.to_core(), planned.path, make_controller(spec), np.asarray(start, dtype=float))
     coords = machine.path_coordinates
-    initial = np.array([start[c] if c >= 0 else 0.0 for c in coords], dtype=float)
-    sim.reset(initial, 0, 0.0)
-    horizon = sim.horizon
+    sim.reset(np.array([start[c] if c >= 0 else 0.0 for c in coords], dtype=float), 0, 0.0)
     program_steps = int(planned.n_steps)
     if settle_s is None:
         settle_s = settle_time(machine) if program_steps else 0.0
@@ -151,23 +197,10 @@ def simulate(
             f"({MAX_STEPS * machine.ts / 3600:.3g} h at Ts = {machine.ts * 1e3:g} ms): check the dwell times "
             "and inverse-time feeds"
         )
-    q = machine.q
-
-    t_all = np.empty(total)
-    ce_all = np.empty(total)
-    feed_move = np.empty(total, dtype=bool)
-    kept = {}
-    if keep:
-        for name in ("reference", "position", "velocity", "command"):
-            kept[name] = np.empty((total, q))
-        kept["feed"] = np.empty(total)
-        kept["segment"] = np.empty(total, dtype=np.int32)
-    tracking_max = 0.0
-    command_max = 0.0
     is_feed_motion = np.zeros(max(len(program), 1), dtype=bool)
     if len(program):
         is_feed_motion[: len(program)] = np.isin(program.motion, (LINE, ARC_CW, ARC_CCW))
-
+    acc = _Accumulator(total, machine.q, keep)
     wall = 0.0  # simulation and sampling only: recorders' time in on_chunk is theirs
     done = 0
     while done < total:
@@ -175,48 +208,42 @@ def simulate(
         n = min(chunk_steps, total - done)
         # n steps plus the controller's look-ahead; past the program's end the samples hold
         # the final position with a zero tangent.
-        rows = planned.sample_range(done, done + n + horizon)
+        rows = planned.sample_range(done, done + n + sim.horizon)
         segment = np.asarray(rows.segment, dtype=np.int32)
-        status, position, velocity, command, contour = sim.run(rows.reference, rows.tangent, segment, rows.arc, n)
-        if status.diverged:
-            raise DivergenceError(
-                f"run diverged at t = {status.time_s:.4f} s (step {status.step}) under {spec.label}: "
-                f"{status.reason}; the controller is unstable on machine {machine.name!r}: "
-                "increase --r (more control-effort weight) or lower --q/--s",
-                time_s=status.time_s,
-                step=status.step,
-            )
-        sl = slice(done, done + n)
-        t_all[sl] = rows.t[:n]
-        ce_all[sl] = contour
+        out = sim.run(rows.reference, rows.tangent, segment, rows.arc, n)
+        if out.status.diverged:
+            raise _fault(out.status, spec, planned, segment[out.status.steps_done])
         seg = segment[:n]
-        feed_move[sl] = is_feed_motion[seg]
+        feed_move = is_feed_motion[seg]
         if done + n > program_steps:  # the settling tail is no feed move
-            feed_move[max(done, program_steps) : done + n] = False
-        ref = rows.reference[:n]
-        err = np.sqrt(((ref - position) ** 2).sum(axis=1))
-        tracking_max = max(tracking_max, float(err.max()) if n else 0.0)
-        command_max = max(command_max, float(np.abs(command).max()) if n else 0.0)
-        if keep:
-            kept["reference"][sl] = ref
-            kept["position"][sl] = position
-            kept["velocity"][sl] = velocity
-            kept["command"][sl] = command
-            kept["feed"][sl] = rows.feed[:n]
-            kept["segment"][sl] = seg
+            feed_move[max(0, program_steps - done):] = False
+        chunk = RunChunk(step0=done, t=rows.t[:n], reference=rows.reference[:n], position=out.position,
+                         velocity=out.velocity, command=out.command, contour_error=out.contour_error,
+                         foot_segment=out.foot_segment, foot_arc=out.foot_arc, feed=rows.feed[:n], segment=seg,
+                         feed_move=feed_move)
+        acc.add(chunk)
         wall += time.perf_counter() - tick
         if on_chunk:
-            on_chunk({"step0": done, "t": rows.t[:n], "reference": ref, "position": position, "velocity": velocity,
-                      "command": command, "contour_error": contour, "feed": rows.feed[:n], "segment": seg})
+            on_chunk(chunk)
         done += n
         if progress:
             progress(done, total)
 
-    ce_max, ce_rms, ce_steady = contour_statistics(ce_all[:done], feed_move[:done])
+    end_error = _end_error(acc.last_position, program, machine)
+    if program_steps and end_error > machine.settled_tolerance:
+        line = int(program.line[-1]) if len(program) else 0
+        raise EndPointError(
+            f"under {spec.label} the tool settled {end_error:.4g} mm from the program's end point "
+            f"({f'line {line}; ' if line else ''}machine {machine.name!r} allows {machine.settled_tolerance:.4g} mm, "
+            "end_tolerance): "
+            "the controller did not finish the path",
+            time_s=done * machine.ts, step=done, line=line,
+        )
+    ce_max, ce_rms, ce_steady = contour_statistics(acc.contour_error, acc.feed_move)
     metrics = Metrics(
         program=str(program.filename or "<program>"),
         controller=spec.name,
-        estimator=spec.estimator,
+        estimator=(spec.estimator or "foot") if spec.name == "rhc" else None,
         machine=machine.name,
         steps=done,
         ts_s=machine.ts,
@@ -225,8 +252,40 @@ def simulate(
         contour_error_max_mm=ce_max,
         contour_error_rms_mm=ce_rms,
         contour_error_max_steady_mm=ce_steady,
-        tracking_error_max_mm=tracking_max,
-        command_max_v=command_max,
+        tracking_error_max_mm=acc.tracking_max,
+        command_max_v=acc.command_max,
+        end_error_mm=end_error,
     )
-    return Run(spec=spec, metrics=metrics, t=t_all[:done], contour_error=ce_all[:done],
-               axis_names=machine.axis_names, extra={"feed_move": feed_move[:done]}, **kept)
+    return Run(spec=spec, metrics=metrics, t=acc.t, contour_error=acc.contour_error, feed_move=acc.feed_move,
+               axis_names=machine.axis_names, **acc.kept)
+
+
+def _end_error(position, program, machine) -> float:
+    """Distance of the final position from the program's end point over the program's axes, mm."""
+    if position is None or not len(program):
+        return 0.0
+    end = program.end_position
+    d = [position[i] - end[c] for i, c in enumerate(machine.path_coordinates) if c >= 0]
+    return float(np.sqrt(np.sum(np.square(d)))) if d else 0.0
+
+
+def _fault(status, spec, planned, segment: int):
+    """The RunFault for a failed core status: what, when, which axis and G-code line."""
+    machine = planned.machine
+    program = planned.program
+    line = int(program.line[segment]) if len(program) else 0
+    where = f"at t = {status.time_s:.4f} s (step {status.step}" + (f", G-code line {line})" if line else ")")
+    if status.fault == _core.SimulationFault.following_error:
+        axis = machine.axis_names[status.axis]
+        return FollowingErrorFault(
+            f"following-error fault {where} under {spec.label}: axis {axis} is {status.value:.4g} mm from its "
+            f"command, over its limit of {status.limit:.4g} mm (machine {machine.name!r}, ferror/min_ferror); "
+            "the controller cannot follow this program on this machine"
+            + ("" if spec.name != "rhc" else ": try a larger --r or smaller --q/--s/--lag"),
+            time_s=status.time_s, step=status.step, axis=axis, line=line,
+        )
+    return DivergenceError(
+        f"run diverged {where} under {spec.label}: {status.reason}; the controller is unstable on machine "
+        f"{machine.name!r}" + (": increase --r (more control-effort weight) or lower --q/--s" if spec.name == "rhc" else ""),
+        time_s=status.time_s, step=status.step, line=line,
+    )

@@ -9,8 +9,10 @@ time-invariant loop whose spectral radius says whether the tuning is stable ther
 the worst case over many tangent directions (and the standing machine, t = 0) covers lines
 in every direction and, as the tangent turns slowly compared with the loop, arcs.
 
-This is how the defaults in :mod:`contourlab.controllers` were chosen; the tests check them
-on every shipped preset. Effects the linear loop cannot see (encoder quantisation,
+This is how the core's defaults (``_core.RhcSettings``) were chosen; the tests check them on
+every shipped preset. The tuning is given as a :class:`~contourlab.controllers.ControllerSpec`
+or a ``_core.RhcSettings``; the base loop's feedforward is an open-loop term of the
+reference and does not enter the loop's stability. Effects the linear loop cannot see (encoder quantisation,
 saturation, friction, loads) are checked by simulating the paper programs.
 """
 
@@ -18,26 +20,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import rhc_numpy
+import scipy.linalg
+
+from . import _core, rhc_numpy
 from .machine import Machine
 
-__all__ = ["true_plant", "rhc_gain", "closed_loop_matrix", "spectral_radius"]
+__all__ = ["true_plant", "rhc_gain", "closed_loop_matrix", "spectral_radius", "line_tangents"]
 
 
-def _expm(m: np.ndarray) -> np.ndarray:
-    # Scaling and squaring with a Taylor series: enough for the small, well-scaled
-    # matrices here and keeps scipy out of the package's dependencies.
-    norm = np.linalg.norm(m, 1)
-    k = max(0, int(np.ceil(np.log2(norm))) + 1) if norm > 0 else 0
-    a = m / (2.0**k)
-    term = np.eye(m.shape[0])
-    out = term.copy()
-    for i in range(1, 30):
-        term = term @ a / i
-        out = out + term
-    for _ in range(k):
-        out = out @ out
-    return out
+def _settings(settings) -> "_core.RhcSettings":
+    """The core's settings from a ControllerSpec (rhc), a RhcSettings, or None (the defaults)."""
+    if settings is None:
+        return _core.RhcSettings()
+    if isinstance(settings, _core.RhcSettings):
+        return settings
+    return settings.rhc_settings()
 
 
 def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
@@ -75,47 +72,42 @@ def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
     aug = np.zeros((n + q, n + q))
     aug[:n, :n] = a_c
     aug[:n, n:] = b_c
-    e = _expm(aug * machine.ts)
+    e = scipy.linalg.expm(aug * machine.ts)
     return e[:n, :n], e[:n, n:]
 
 
-def rhc_gain(machine: Machine, horizon: int, q: float, s: float, r, tangent, integral: float = 0.0):
+def rhc_gain(machine: Machine, settings, tangent) -> np.ndarray:
     """The RHC's linear feedback gain on a straight path with this tangent.
 
     Parameters
     ----------
     machine : Machine
-    horizon : int
-        N, control steps.
-    q, s : float
-        Contour-error weights Q and S, 1/mm^2.
-    r : float or (q,) array_like
-        Control-effort weight(s) R, 1/V^2.
+    settings : ControllerSpec, _core.RhcSettings or None
+        The tuning (horizon, q, s, lag, r or r_axis, integral).
     tangent : (q,) array_like
         Path tangent (zero: the machine stands, M = I).
-    integral : float
-        Integral weight W, 1/(mm^2 s^2) (0: none).
 
     Returns
     -------
     K : (q, 2q) or (q, 3q) ndarray
         u = -K x + (reference terms), x = [p_1 v_1 ... p_q v_q (z_1 ... z_q)].
     """
-    a_bar, b, kp = rhc_numpy.closed_loop_model(
+    st = _settings(settings)
+    a_bar, b, _ = rhc_numpy.closed_loop_model(
         [a.design_tau for a in machine.axes], [a.design_kv for a in machine.axes], [a.kp for a in machine.axes], machine.ts
     )
     nq = machine.q
-    c, _ = rhc_numpy.contour_output(tangent, np.zeros(nq))
+    horizon = st.horizon
+    c, _ = rhc_numpy.stage_output(tangent, np.zeros(nq))
     a_seq = [a_bar] * horizon
     b_seq = b
     w_seq = np.zeros((horizon, 2 * nq))
     c_seq = [c] * (horizon + 1)
-    d_seq = np.zeros((horizon + 1, nq))
-    qw, sw = q, s
-    if integral > 0:
+    d_seq = np.zeros((horizon + 1, 2 * nq))
+    if st.integral > 0:
         a_seq, b_seq, w_seq, c_seq, d_seq = rhc_numpy.augment_integral(a_seq, b, w_seq, c_seq, d_seq, machine.ts)
-        qw = np.diag([q] * nq + [integral] * nq)
-        sw = np.diag([s] * nq + [integral] * nq)
+    qw, sw = rhc_numpy.stage_weights(st.q, st.s, st.lag, nq, st.integral)
+    r = st.r if st.r_axis is None else np.asarray(st.r_axis)
     # The gain is the same at every state: read it off the recursion's u(k), column by column.
     n = b_seq.shape[0]
     u0 = rhc_numpy.rhc_input(a_seq, b_seq, w_seq, c_seq, d_seq, qw, sw, r, np.zeros(n))
@@ -127,20 +119,21 @@ def rhc_gain(machine: Machine, horizon: int, q: float, s: float, r, tangent, int
     return k
 
 
-def closed_loop_matrix(machine: Machine, horizon: int, q: float, s: float, r, tangent, integral: float = 0.0):
+def closed_loop_matrix(machine: Machine, settings, tangent) -> np.ndarray:
     """State matrix of the true plants under the P loops and the RHC on a straight path.
 
     The state is the plants' [p v a] per axis, plus the controller's integrator z (mm s)
-    when ``integral`` > 0 (kept in the normal space, z <- M z + Ts M (Rc - P), as the C++
+    with integral action (kept in the normal space, z <- M z + Ts M (Rc - P), as the C++
     controller does).
     """
+    st = _settings(settings)
     phi, gam = true_plant(machine)
     nq = machine.q
     t = np.asarray(tangent, dtype=float)
     norm = np.linalg.norm(t)
     t = t / norm if norm > 1e-12 else np.zeros(nq)
     m = np.eye(nq) - np.outer(t, t)
-    k = rhc_gain(machine, horizon, q, s, r, t, integral)
+    k = rhc_gain(machine, st, t)
     sel = np.zeros((2 * nq, 3 * nq))  # measured [p v] from the plant state
     pos = np.zeros((nq, 3 * nq))
     for i in range(nq):
@@ -150,7 +143,7 @@ def closed_loop_matrix(machine: Machine, horizon: int, q: float, s: float, r, ta
     kp = np.array([a.kp for a in machine.axes])
     # Vc = -Kp p - K_x [p v] - K_z M z (+ reference terms, which do not affect stability).
     vc_x = -(np.diag(kp) @ pos) - k[:, : 2 * nq] @ sel
-    if integral <= 0:
+    if st.integral <= 0:
         return phi + gam @ vc_x
     vc_z = -k[:, 2 * nq :] @ m
     n = 3 * nq
@@ -162,37 +155,45 @@ def closed_loop_matrix(machine: Machine, horizon: int, q: float, s: float, r, ta
     return out
 
 
-def spectral_radius(machine: Machine, horizon: int, q: float, s: float, r, integral: float = 0.0,
-                    directions: int = 24) -> float:
-    """Worst spectral radius of the closed loop over tangent directions and standstill.
+def line_tangents(axes: int, directions: int = 24) -> list[np.ndarray]:
+    """The tangents the stability check tries: standstill (zero), ``directions`` over half a
+    turn in the plane of the first two axes, and with three or more axes every axis, the
+    diagonal and the diagonals with one axis reversed."""
+    tangents = [np.zeros(axes)]
+    if axes == 1:
+        tangents.append(np.ones(1))
+        return tangents
+    for ang in np.linspace(0.0, np.pi, directions, endpoint=False):
+        t = np.zeros(axes)
+        t[0], t[1] = np.cos(ang), np.sin(ang)
+        tangents.append(t)
+    if axes >= 3:
+        tangents += list(np.eye(axes))
+        tangents.append(np.ones(axes) / np.sqrt(axes))
+        for i in range(axes):
+            t = np.ones(axes)
+            t[i] = -1.0
+            tangents.append(t / np.sqrt(axes))
+    return tangents
 
-    In the plane of the first two axes ``directions`` tangents are tried over half a turn;
-    a machine with three or more axes also gets the diagonals and every axis direction.
+
+def spectral_radius(machine: Machine, settings=None, directions: int = 24, *, worst_tangent: bool = False):
+    """Worst spectral radius of the closed loop over :func:`line_tangents`.
+
     Below 1 the tuning is stable on lines in those directions. The P loops alone set a floor
-    of about exp(-Kp kv Ts) (0.963 on the paper's drives): the RHC does not act along the path.
+    of about exp(-Kp kv Ts) (0.963 on the paper's drives) where the RHC leaves the motion
+    along the path to them (no lag weight).
 
     Returns
     -------
-    float
+    float, or (float, (q,) ndarray) with ``worst_tangent``: the radius and the tangent it
+    was found at.
     """
-    nq = machine.q
-    tangents = [np.zeros(nq)]
-    if nq == 1:
-        tangents.append(np.ones(1))
-    else:
-        for ang in np.linspace(0.0, np.pi, directions, endpoint=False):
-            t = np.zeros(nq)
-            t[0], t[1] = np.cos(ang), np.sin(ang)
-            tangents.append(t)
-        if nq >= 3:
-            tangents += list(np.eye(nq))
-            tangents.append(np.ones(nq) / np.sqrt(nq))
-            for i in range(nq):
-                t = np.ones(nq)
-                t[i] = -1.0
-                tangents.append(t / np.sqrt(nq))
-    worst = 0.0
-    for t in tangents:
-        ev = np.linalg.eigvals(closed_loop_matrix(machine, horizon, q, s, r, t, integral))
-        worst = max(worst, float(np.max(np.abs(ev))))
-    return worst
+    st = _settings(settings)
+    worst, where = 0.0, None
+    for t in line_tangents(machine.q, directions):
+        ev = np.linalg.eigvals(closed_loop_matrix(machine, st, t))
+        rho = float(np.max(np.abs(ev)))
+        if rho > worst or where is None:
+            worst, where = rho, t
+    return (worst, where) if worst_tangent else worst

@@ -82,11 +82,13 @@ public:
 
     /// locate() and path_point_in_axes() for a run of stages: the carried location of each
     /// reference row (reference_segment[i], reference_s[i]), i < rows, and its point and unit
-    /// tangent in axis coordinates, into point and tangent (rows x q, row-major). fallback
-    /// holds the axis values for axes off the path (rows x q). The same results as the two
-    /// calls, without their per-stage overhead (the stages step along one segment mostly).
+    /// tangent in axis coordinates, into point and tangent (rows x q, row-major), and the
+    /// arc length from it forward to the reference row into lag (rows entries, mm; the
+    /// carried lag except where the path's start clamps it). fallback holds the axis values
+    /// for axes off the path (rows x q). The same results as the two calls, without their
+    /// per-stage overhead (the stages step along one segment mostly).
     void carry(const Path& path, const int* reference_segment, const double* reference_s, int rows,
-               const AxisCoordinates& coords, const double* fallback, double* point, double* tangent);
+               const AxisCoordinates& coords, const double* fallback, double* point, double* tangent, double* lag);
 
 private:
     double lag_ = 0;

@@ -21,6 +21,12 @@ struct AxisConfig {
     double encoder_resolution_mm = 0;  ///< position quantisation, mm (0: ideal sensor)
     double command_limit_v = 0;        ///< |Vc| saturation, V (0: none)
     double noise_std_mm = 0;           ///< standard deviation of position-sensor noise, mm
+    /// Following-error limit, as LinuxCNC's FERROR / MIN_FERROR: the run faults when
+    /// |R - p| on this axis exceeds max(min_ferror_mm, ferror_mm |v_cmd| / ferror_speed_mm_s),
+    /// v_cmd the axis's commanded speed. ferror_mm = 0: no limit.
+    double ferror_mm = 0;              ///< limit at ferror_speed_mm_s, mm
+    double min_ferror_mm = 0;          ///< limit at standstill, mm
+    double ferror_speed_mm_s = 0;      ///< the speed ferror_mm applies at, mm/s (0: ferror_mm at every speed)
 };
 
 /// The machine as the simulation sees it.
@@ -33,6 +39,9 @@ struct MachineModel {
     int axis_count() const { return static_cast<int>(axes.size()); }
     /// Number of RK4 sub-steps per control period.
     int substeps() const;
+    /// Time constant of the slowest P position loop, 1 / min(Kp kv), s: how far in time the
+    /// axes lag their commands under P control (infinite without a P loop).
+    double lag_time_constant() const;
     /// Check every field; throws Error naming the axis and field.
     void validate() const;
 };

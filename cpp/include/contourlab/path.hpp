@@ -2,7 +2,7 @@
 /// @file path.hpp
 /// The exact programmed path: straight lines and circular, helical (and, where a program's
 /// start and end radii differ slightly, spiral) arcs in machine XYZ, with arc-length
-/// parametrisation and a local nearest-point search.
+/// parametrisation, a local nearest-point search and an exact one on a stretch of the path.
 
 #include <cstdint>
 #include <vector>
@@ -13,6 +13,19 @@ namespace contourlab {
 
 /// Kind of one path segment.
 enum class SegmentKind : std::uint8_t { line = 0, arc = 1 };
+
+/// What the block behind a segment does, for the contour-error stretch (docs/design.md
+/// section 4): a feed move (G1, G2, G3) is never measured against a rapid (G0).
+enum class MotionRole : std::uint8_t {
+    feed = 0,   ///< G1, G2, G3
+    rapid = 1,  ///< G0
+    still = 2,  ///< a dwell or a stop: zero length
+};
+
+/// A set of roles, bit (1 << role) for each.
+using RoleMask = unsigned;
+inline constexpr RoleMask role_bit(MotionRole r) { return 1u << static_cast<unsigned>(r); }
+inline constexpr RoleMask kAllRoles = 7u;
 
 /// One segment of the path, parametrised by arc length s in [0, length] (mm).
 struct Segment {
@@ -31,6 +44,7 @@ struct Segment {
     double radius_change = 0;          ///< end radius minus start radius, mm
     double sweep = 0;                  ///< signed swept angle, rad (negative: clockwise)
     double rise = 0;                   ///< displacement along the normal, mm
+    MotionRole role = MotionRole::feed;  ///< what the block does
 
     /// A straight line from a to b (mm).
     static Segment make_line(const Vector3& a, const Vector3& b);
@@ -59,6 +73,19 @@ struct Segment {
     /// Arc length of the point of this segment nearest to p, searched locally from s_hint
     /// (on a multi-turn arc, the turn nearest the hint wins).
     double closest(const Vector3& p, double s_hint) const;
+    /// Arc length of the point of this segment nearest to p among those with arc length in
+    /// [s_lo, s_hi] (mm), exactly: the earliest of equally near points (a full circle's turns)
+    /// wins. Lines and circular arcs in closed form; helical and spiral arcs by the one
+    /// interior minimum each turn can have (docs/design.md section 4.2).
+    double closest_in(const Vector3& p, double s_lo, double s_hi) const;
+    /// A box that holds every point of the segment, mm.
+    void bounds(Vector3& lo, Vector3& hi) const;
+};
+
+/// A place on the path: segment index and arc length within it, mm.
+struct PathLocation {
+    int segment = 0;
+    double s = 0;
 };
 
 /// Where a point's nearest path point is: segment index, arc length within it (mm), the point
@@ -95,13 +122,21 @@ public:
     /// stays under the best distance found plus window_mm.
     FootPoint nearest(const Vector3& p, int hint_segment, double hint_s, double window_mm = 2.0) const;
 
-    /// Follow a moving point's foot point from one control step to the next: nearest() from
-    /// the previous foot point, and again from where the reference is (reference_segment,
-    /// reference_arc) when that is another segment. Where the path doubles back over itself
-    /// the first search alone would keep the foot on the earlier pass; the reference's seed
-    /// wins when it is closer, or as close (within 1e-9 mm) and later along the path.
-    FootPoint track(const Vector3& p, const FootPoint& previous, int reference_segment, double reference_arc,
-                    double window_mm = 2.0) const;
+    /// The nearest point to p on the stretch of path from `from` to `to` (inclusive, `from`
+    /// not after `to`), among the segments whose role is in `roles`: exact, by a bounding-box
+    /// hierarchy over the segments, so the cost grows with the stretch's log length. The
+    /// earliest of points equally near (within 1e-9 mm) wins. Where no segment of the
+    /// stretch has a role in `roles`, the end `to` is the answer.
+    FootPoint nearest_on_stretch(const Vector3& p, const PathLocation& from, const PathLocation& to,
+                                 RoleMask roles) const;
+
+    /// Arc length from the path start to a location, mm.
+    double arc_length(const PathLocation& at) const {
+        return cumulative_[static_cast<std::size_t>(at.segment)] + at.s;
+    }
+    /// The role of segment i, or for a still segment the role of the last moving one before
+    /// it (a dwell continues the motion it ends; feed before any motion).
+    MotionRole effective_role(int i) const { return effective_role_[static_cast<std::size_t>(i)]; }
 
     /// The segment and arc length within it (mm) of the point at arc length arc_mm from the
     /// path start (clamped to [0, length()]), searched by walking from hint_segment. Where
@@ -110,8 +145,26 @@ public:
     void locate(double arc_mm, int hint_segment, int& segment, double& s) const;
 
 private:
+    // A node of the bounding-box hierarchy: single precision, rounded outwards, and the
+    // roles of the segments below it.
+    struct Box {
+        float lo[3], hi[3];
+        RoleMask roles;
+    };
+    // Consecutive segments per leaf of the hierarchy.
+    static constexpr int kLeafSegments = 8;
+
+    void build_index();
+    // Squared distance from p to a node's box, mm^2.
+    static double box_distance2(const Box& box, const Vector3& p);
+
     std::vector<Segment> segments_;
     std::vector<double> cumulative_;  // size() + 1 entries
+    std::vector<MotionRole> effective_role_;
+    // Perfect binary tree over the leaves, node 1 the root, node k's children 2k and 2k+1,
+    // leaf j at leaves_ + j.
+    std::vector<Box> boxes_;
+    int leaves_ = 0;
 };
 
 }  // namespace contourlab

@@ -4,12 +4,14 @@
 /// hold the command and integrate every axis's plant by RK4 sub-steps; measure the true
 /// contour error against the exact path. Runs in chunks so long programs stream.
 
+#include <cstdint>
 #include <memory>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "contourlab/controller.hpp"
+#include "contourlab/foot_tracker.hpp"
 #include "contourlab/machine.hpp"
 #include "contourlab/path.hpp"
 #include "contourlab/plant.hpp"
@@ -17,11 +19,23 @@
 
 namespace contourlab {
 
+/// Why a run stopped early.
+enum class SimulationFault : std::uint8_t {
+    none = 0,
+    non_finite = 1,       ///< the state or the command became NaN or infinite
+    diverged = 2,         ///< the tracking error passed divergence_bound_mm (an axis without a following-error limit)
+    following_error = 3,  ///< an axis's |R - p| passed its following-error limit (LinuxCNC's FERROR)
+};
+
 /// How a run() call ended.
 struct SimulationStatus {
-    bool diverged = false;  ///< the state or the command left the sane bound
-    long step = -1;         ///< step at which it diverged (global index), else -1
+    bool diverged = false;  ///< stopped by a fault (fault != none)
+    SimulationFault fault = SimulationFault::none;
+    long step = -1;         ///< step of the fault (global index), else -1
     double time_s = 0;      ///< its time, s
+    int axis = -1;          ///< the axis at fault (following error), else -1
+    double value = 0;       ///< what was measured: |R - p| on that axis (mm), or the tracking error
+    double limit = 0;       ///< the limit it passed, mm
     std::string reason;     ///< what went wrong, for the user
     long steps_done = 0;    ///< steps completed by this call
 };
@@ -32,7 +46,9 @@ struct SimulationOutput {
     double* position = nullptr;       ///< true axis positions after each step's measurement instant, mm (n x q)
     double* velocity = nullptr;       ///< true axis velocities, mm/s (n x q)
     double* command = nullptr;        ///< velocity commands Vc applied, V (n x q)
-    double* contour_error = nullptr;  ///< distance from the true position to the path, mm (n)
+    double* contour_error = nullptr;  ///< distance from the true position to its foot point, mm (n)
+    int* foot_segment = nullptr;      ///< the true position's foot point: segment (n)
+    double* foot_arc = nullptr;       ///< and arc length within it, mm (n)
 };
 
 /// One simulation of one machine under one controller along one path.
@@ -45,6 +61,10 @@ public:
     /// @throws Error on a bad machine or a controller that does not fit it
     Simulation(MachineModel machine, std::shared_ptr<const Path> path,
                std::shared_ptr<Controller> controller, const Vector3& fill = Vector3::Zero());
+
+    /// Steps of reference history that bound the foot point's stretch from below: eight
+    /// time constants of the slowest P loop (the axes lag their commands by about one).
+    int lag_window_steps() const { return true_feet_.lag_window_steps(); }
 
     /// Put every axis at rest at these positions (mm) and restart time at zero.
     void reset(const AxisVector& position, int first_segment = 0, double first_arc = 0);
@@ -67,11 +87,23 @@ public:
     /// Current true axis positions, mm.
     const AxisVector& position() const { return position_; }
 
-    /// Tracking error (mm) beyond which a run counts as diverged.
+    /// Tracking error (mm) beyond which a run counts as diverged, on machines with an axis
+    /// that has no following-error limit.
     double divergence_bound_mm = 1000.0;
 
 private:
     Vector3 embed(const AxisVector& position) const;
+    // The sensors at the start of a step: true and measured positions and velocities.
+    void sense();
+    // The true contour error, and the measured foot point for a controller that needs it.
+    double measure_contour(int reference_segment, double reference_arc, bool want_foot);
+    // Vc from the controller's correction and the P loops, through the drives' limits;
+    // false when it or the state is not finite.
+    bool command(const double* reference);
+    // The following-error limits, against the commanded axis speeds; fills status on a fault.
+    bool within_limits(const double* reference, SimulationStatus& status) const;
+    // Hold Vc over the period and integrate every plant.
+    void integrate(double t);
 
     MachineModel machine_;
     std::shared_ptr<const Path> path_;
@@ -85,10 +117,13 @@ private:
     // Per axis: whole-period map of a disturbance-free plant (linear_[i]), else RK4 sub-steps.
     std::vector<PlantPeriodMap> period_;
     std::vector<unsigned char> linear_;
-    // The measured foot point has followed the true one exactly so far (ideal sensors).
+    // The foot points of the true and the measured positions. With ideal sensors the two
+    // positions are the same and so is the second tracker's answer: it is not run.
+    FootTracker true_feet_, measured_feet_;
     bool feet_equal_ = true;
-    AxisVector position_, velocity_, measured_position_, measured_velocity_, command_, u_;
-    FootPoint true_foot_, measured_foot_;
+    bool have_previous_reference_ = false;
+    bool any_ferror_ = false;
+    AxisVector position_, velocity_, measured_position_, measured_velocity_, command_, u_, previous_reference_;
     std::mt19937_64 rng_;
     std::normal_distribution<double> noise_{0.0, 1.0};
 };

@@ -15,5 +15,7 @@ using Vector3 = Eigen::Vector3d;
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 /// Axis-sized vector with storage for up to kMaxAxes, so no heap allocation happens.
 using AxisVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxAxes, 1>;
+/// Axis-by-axis matrix, storage fixed at kMaxAxes x kMaxAxes.
+using AxisMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxAxes, kMaxAxes>;
 
 }  // namespace contourlab

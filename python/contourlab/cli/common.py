@@ -6,8 +6,7 @@ import argparse
 
 import numpy as np
 
-from ..controllers import (CONTROLLERS, DEFAULT_HORIZON, DEFAULT_INTEGRAL, DEFAULT_Q, DEFAULT_R, DEFAULT_S,
-                           ESTIMATORS, ControllerSpec)
+from ..controllers import CONTROLLERS, ESTIMATORS, RHC_DEFAULTS, SUGGESTED_INTEGRAL, ControllerError, ControllerSpec
 from ..errors import OptionError
 from ..machine import Machine
 
@@ -21,21 +20,39 @@ def add_machine_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_tuning_options(parser: argparse.ArgumentParser) -> None:
-    """The RHC tuning flags."""
-    g = parser.add_argument_group("contouring controller tuning")
+    """The RHC tuning flags; their defaults are the core's (``_core.RhcSettings``)."""
+    d = RHC_DEFAULTS
+    g = parser.add_argument_group("contouring controller (rhc) tuning")
     g.add_argument("--estimator", choices=ESTIMATORS, default=None,
-                   help="rhc contour-error estimator: reference (the paper's) or foot (default)")
+                   help=f"contour-error estimator: reference (the paper's) or foot (default {d.estimator})")
     g.add_argument("--horizon", type=int, default=None, metavar="N",
-                   help=f"rhc horizon, control steps (default {DEFAULT_HORIZON})")
+                   help=f"horizon, control steps (default {d.horizon}, at most {_core_max_horizon()})")
     g.add_argument("--q", type=float, default=None, metavar="Q",
-                   help=f"rhc stage contour-error weight, 1/mm^2 (default {DEFAULT_Q:g})")
+                   help=f"stage contour-error weight, 1/mm^2 (default {d.q:g})")
     g.add_argument("--s", type=float, default=None, metavar="S",
-                   help=f"rhc terminal contour-error weight, 1/mm^2 (default {DEFAULT_S:g})")
+                   help=f"terminal contour-error weight, 1/mm^2 (default {d.s:g})")
+    g.add_argument("--lag", type=float, default=None, metavar="L",
+                   help=f"lag (tangential) error weight, 1/mm^2: the cost of falling behind the reference "
+                   f"(default {d.lag:g})")
     g.add_argument("--r", type=float, default=None, metavar="R",
-                   help=f"rhc control-effort weight, 1/V^2 (default {DEFAULT_R:g}); raise it if a run diverges")
+                   help=f"control-effort weight, 1/V^2 (default {d.r:g}); raise it if a run diverges")
     g.add_argument("--integral", type=float, default=None, metavar="W",
-                   help="rhc integral-action weight on the integrated contour error, 1/(mm^2 s^2) "
-                   f"(default off; {DEFAULT_INTEGRAL:g} is stable on every preset)")
+                   help="integral-action weight on the integrated contour error, 1/(mm^2 s^2) "
+                   f"(default off; {SUGGESTED_INTEGRAL:g} is stable on every preset)")
+    g.add_argument("--feedforward", choices=("on", "off"), default=None,
+                   help="base loop under the rhc: P plus velocity feedforward (on) or P alone, the paper's "
+                   f"(off) (default {'on' if d.feedforward else 'off'})")
+
+
+def _core_max_horizon() -> int:
+    from .. import _core
+
+    return _core.RhcSettings.max_horizon
+
+
+#: Flags of the tuning fields, for messages in the command line's own terms.
+TUNING_FLAGS = {"horizon": "--horizon", "q": "--q", "s": "--s", "lag": "--lag", "r": "--r",
+                "integral": "--integral", "feedforward": "--feedforward", "estimator": "--estimator"}
 
 
 def parse_start(text: str | None) -> tuple[float, float, float]:
@@ -51,12 +68,59 @@ def parse_start(text: str | None) -> tuple[float, float, float]:
     return tuple(values + [0.0] * (3 - len(values)))
 
 
-def controller_spec(name: str, args) -> ControllerSpec:
-    """The spec for one controller name with the tuning flags applied."""
+def tuning_from_args(args) -> dict:
+    """The tuning flags a user gave (None left out), as ControllerSpec fields."""
+    tuning = {k: getattr(args, k, None) for k in ("horizon", "q", "s", "lag", "r", "integral")}
+    ff = getattr(args, "feedforward", None)
+    tuning["feedforward"] = None if ff is None else ff == "on"
+    return {k: v for k, v in tuning.items() if v is not None}
+
+
+def controller_spec(name: str, args, estimator: str | None = None) -> ControllerSpec:
+    """The spec for one controller name with the tuning flags applied.
+
+    Raises
+    ------
+    OptionError
+        An unknown controller, a tuning value the core refuses (the message names the flag),
+        or tuning flags given for a controller that takes none.
+    """
     if name not in CONTROLLERS:
         raise OptionError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
-    tuning = {k: getattr(args, k, None) for k in ("horizon", "q", "s", "r", "integral")}
-    estimator = getattr(args, "estimator", None)
-    if name == "rhc":
+    tuning = tuning_from_args(args)
+    estimator = estimator or getattr(args, "estimator", None)
+    if name != "rhc":
+        return ControllerSpec(name=name)
+    try:
         return ControllerSpec(name=name, estimator=estimator or "foot", **tuning)
-    return ControllerSpec(name=name)
+    except ControllerError as exc:
+        raise OptionError(_in_flags(str(exc), tuning)) from None
+
+
+def check_tuning_applies(names, args) -> None:
+    """Refuse tuning flags when none of the controllers takes them (``--r`` with ``p``)."""
+    given = list(tuning_from_args(args)) + (["estimator"] if getattr(args, "estimator", None) else [])
+    if given and "rhc" not in names:
+        flags = ", ".join(TUNING_FLAGS[k] for k in given)
+        raise OptionError(f"{flags}: tuning of the rhc controller, which is not among the controllers run "
+                          f"({', '.join(names)})")
+
+
+def _in_flags(message: str, tuning: dict) -> str:
+    """A core message about the tuning, with the flag(s) the user typed named: the one value
+    the core refuses on its own, or, for a refused combination, all of them."""
+    blamed = []
+    for key, value in tuning.items():
+        try:
+            ControllerSpec(name="rhc", **{key: value})
+        except ControllerError:
+            blamed.append(key)
+    keys = blamed[:1] or list(tuning)
+    flags = ", ".join(f"{TUNING_FLAGS[k]} {_flag_value(tuning[k])}" for k in keys)
+    return f"{flags}: {message}" if flags else message
+
+
+def _flag_value(value) -> str:
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    return f"{value:g}" if isinstance(value, float) else str(value)
