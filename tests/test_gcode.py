@@ -196,8 +196,8 @@ def test_warnings_once_per_kind_of_word():
         "S100 M3\nS200 M3 T2 M6\nM5\nM4\nM8\nM7\nM9\nG40 G49 G54 G61\nG61.1\nG64 P0.01 Q0.01\n"
         "G97 G98\nG99\nG1 X1 F60 M3 S1\n")
     kinds = [w.split()[0] for w in p.warnings]
-    assert sorted(kinds) == sorted(["S", "M3", "T", "M6", "M5", "M4", "M8", "M7", "M9", "G40", "G49", "G54",
-                                    "G61", "G61.1", "G64", "G97", "G98", "G99"])
+    assert sorted(kinds) == sorted(["S", "M3", "T", "M6", "M5", "M4", "M8", "M7", "M9", "G40", "G61",
+                                    "G61.1", "G64", "G97"])
     assert all("does not affect the simulation" in w for w in p.warnings)
     m3 = next(w for w in p.warnings if w.startswith("M3 "))
     assert "line 1" in m3
@@ -364,9 +364,9 @@ def test_arc_errors(text, line, col, message):
     ("G4", 1, 1, "Dwell time missing with G4"),
     ("G4 P-1", 1, 4, "Negative P word used"),
     ("G1 X1 F100 I1", 1, 12, "I word with no G2 or G3 to use it"),
-    ("G0 X1 R1", 1, 7, "R word with no G2 or G3 to use it"),
-    ("G0 X1 P1", 1, 7, "P word with no G2, G3, G4 or G64 to use it"),
-    ("G0 X1 Q1", 1, 7, "Q word with no G64 to use it"),
+    ("G0 X1 R1", 1, 7, "R word with no G code that uses it"),
+    ("G0 X1 P1", 1, 7, "P word with no G2, G3, G4, G10, G64, canned cycle or M code to use it"),
+    ("G0 X1 Q1", 1, 7, "Q word with no G64, G73 or G83 to use it"),
     ("G1 X1 F-5", 1, 7, "Negative F word used"),
     ("S-100", 1, 1, "Negative spindle speed used"),
     ("T1.5", 1, 1, "Non-integer value for integer: T"),
@@ -381,7 +381,9 @@ def test_arc_errors(text, line, col, message):
     ("M-1", 1, 1, "Negative M code used"),
     ("M10", 1, 1, "Unknown M code used: M10"),
     ("M1.5", 1, 1, "Non-integer value for integer: M"),
-    ("G1 X1e5 F1", 1, 6, "E word (threading and analog I/O) is not supported"),
+    ("G1 X1e5 F1", 1, 6, "E word with no M66, M67 or M68 to use it"),
+    ("G1 X1 H1", 1, 7, "H word with no G43 or G43.2 to use it"),
+    ("G0 X1 L2", 1, 7, "L word with no canned cycle or G10 to use it"),
     ("G1 X" + "9" * 400 + " F1", 1, 4, "Number out of range"),
     ("G1 X1e300", 1, 6, "E word"),
     ("G1 X900000000000 F1", 1, 1, "coordinate out of range"),
@@ -393,34 +395,21 @@ def test_validation_errors(text, line, col, message):
 
 
 @pytest.mark.parametrize("text, col, feature", [
-    ("G81 X1 Y1 Z-1 R1 F10", 1, "canned cycle (G81)"),
-    ("G0 G83 X1", 4, "canned cycle (G83)"),
-    ("G73 X1", 1, "canned cycle (G73)"),
     ("G41 D1", 1, "cutter radius compensation (G41)"),
     ("G42.1 D2", 1, "dynamic cutter radius compensation (G42.1)"),
-    ("G43 H1", 1, "tool length offset (G43)"),
-    ("G55", 1, "work coordinate system other than G54 (G55)"),
-    ("G59.3", 1, "work coordinate system other than G54 (G59.3)"),
-    ("G28", 1, "return to reference point (G28)"),
-    ("G92 X0", 1, "coordinate system offset (G92)"),
-    ("G53 G0 X0", 1, "motion in machine coordinates (G53)"),
     ("G38.2 Z-5 F10", 1, "probing (G38.2)"),
     ("G33 Z-5 K1", 1, "spindle-synchronized motion (G33)"),
     ("G95", 1, "feed per revolution (G95)"),
     ("G96 S100", 1, "constant surface speed (G96)"),
     ("G5 X1 Y1 I1 J1 P1 Q1", 1, "cubic spline (G5)"),
     ("G7", 1, "lathe diameter mode (G7)"),
-    ("G10 L2 P1 X0", 1, "setting offsets and tool data (G10)"),
     ("G17.1", 1, "UV plane selection (G17.1)"),
-    ("M60", 1, "pallet-change pause (M60)"),
-    ("M62 P1", 1, "digital output (M62)"),
     ("M98 P100", 1, "Fanuc-style subroutine call (M98)"),
-    ("M100", 1, "user-defined M code M100"),
-    ("M48", 1, "override control (M48)"),
     ("G1 X1 A90 F10", 7, "rotary axis A"),
+    ("G41.1 D2", 1, "dynamic cutter radius compensation (G41.1)"),
+    ("G42 D1", 1, "cutter radius compensation (G42)"),
+    ("M98 P100", 1, "Fanuc-style subroutine call (M98)"),
     ("G0 U1", 4, "axis U"),
-    ("G1 X1 H1", 7, "H word (tool length offset)"),
-    ("G0 X1 L2", 7, "L word"),
 ])
 def test_unsupported_features_are_named(text, col, feature):
     line, got_col, msg = where(text)
@@ -429,14 +418,6 @@ def test_unsupported_features_are_named(text, col, feature):
 
 
 @pytest.mark.parametrize("text, col, message", [
-    ("o100 sub", 1, "O-words (subroutines, loops and conditionals) are not supported"),
-    ("G0 X1\no<f> call [1]", 1, "O-words"),
-    ("#1 = 5", 1, "#parameters are not supported"),
-    ("#<depth> = 5", 1, "#parameters are not supported"),
-    ("G1 X#1 F1", 5, "#parameters are not supported"),
-    ("G1 X[1+2] F1", 5, "[expressions] are not supported"),
-    ("G1 X-[2] F1", 6, "[expressions] are not supported"),
-    ("G1 Xsin[30] F1", 5, "expression functions like sin[...] are not supported"),
     ("G1 @1 ^90 F1", 4, "polar coordinates"),
     ("G0 X1 (unclosed", 7, "Unclosed comment found"),
     ("G0 X1 (a (b) c)", 10, "Nested comment found"),
@@ -526,8 +507,8 @@ def test_program_every_feature():
     assert p.block_time[7] == 30.0
     assert lengths(p)[3:5] == pytest.approx([5 * math.pi, 10 * math.pi], rel=ARC_REL)
     kinds = {w.split()[0] for w in p.warnings}
-    assert kinds == {"G40", "G49", "G54", "G97", "G98", "G61.1", "T", "M6", "S", "M3", "M8", "G64", "G61",
-                     "G99", "M7", "M5", "M9", "M4"}
+    assert kinds == {"G40", "G97", "G61.1", "T", "M6", "S", "M3", "M8", "G64", "G61",
+                     "M7", "M5", "M9", "M4"}
     assert len(p.warnings) == len(kinds)
 
 

@@ -121,7 +121,7 @@ def test_check_counts_rapids_dwells_and_warnings(capsys, tmp_path, planner):
     assert data["bbox_mm"] == [[0, 0, 0], [30, 50, 0]]
     # at least the 2 s dwell, the 1 s feed at 10 mm/s and 50 mm of rapid at 500 mm/s
     assert data["cycle_time_s"] >= 2.0 + 1.0 + 0.1
-    assert [w.split()[0] for w in data["warnings"]] == ["M3", "S", "M5"]
+    assert [w.split()[0] for w in data["warnings"]] == ["S", "M3", "M5"]  # execution order: S before M3
     assert all(f"warning: {w}" in stdout for w in data["warnings"])
 
 

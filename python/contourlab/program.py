@@ -65,6 +65,18 @@ class Program:
     axes_used : str
         The axis letters that some block moves, in X, Y, Z order (an arc moves both axes of
         its plane).
+    source : (n,) int16 or None
+        Index into ``source_files`` of the file each block's ``line`` is in (subroutines may
+        come from other files); None when every block is from ``filename``.
+    source_files : list of str
+        The files blocks came from; the first is the program itself.
+    messages : list of (kind, file, line, text)
+        What the program showed: ``(MSG,...)``, ``(PRINT,...)``, ``(DEBUG,...)`` (kind ``msg``,
+        ``print`` or ``debug``), in execution order.
+    offsets : dict
+        The offsets in effect after the last block: ``coordinate_system`` (``"G54"`` ...),
+        ``work_offset_mm``, ``g92_offset_mm``, ``tool_length_offset_mm`` (each X, Y, Z, mm) and
+        ``tool`` (the tool in the spindle). Empty for programs not made by the G-code front end.
     """
 
     motion: np.ndarray
@@ -80,6 +92,10 @@ class Program:
     filename: str | None = None
     warnings: list[str] = field(default_factory=list)
     axes_used: str = ""
+    source: np.ndarray | None = None
+    source_files: list[str] = field(default_factory=list)
+    messages: list = field(default_factory=list)
+    offsets: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.motion.shape[0])
@@ -90,11 +106,13 @@ class Program:
         return cls.from_columns(filename=filename)
 
     @classmethod
-    def from_columns(cls, filename: str | None = None, warnings=None, **columns) -> "Program":
+    def from_columns(cls, filename: str | None = None, warnings=None, *, source=None, source_files=None,
+                     messages=None, offsets=None, **columns) -> "Program":
         """Build a program from column-like inputs, with dtypes and shapes checked.
 
         Missing columns get their neutral value (zero, or NaN for ``feed`` and
-        ``block_time``). ``axes_used`` is derived from start and end.
+        ``block_time``). ``axes_used`` is derived from start and end. ``source``,
+        ``source_files``, ``messages`` and ``offsets`` are as the attributes.
         """
         n = len(columns["motion"]) if "motion" in columns else 0
         defaults = {
@@ -125,7 +143,11 @@ class Program:
         for normal in np.unique(arrays["normal_axis"][arcs]):
             moved |= np.arange(3) != normal
         axes_used = "".join(a for a, m in zip(AXIS_NAMES, moved) if m)
-        return cls(filename=filename, warnings=list(warnings or []), axes_used=axes_used, **arrays)
+        if source is not None:
+            source = np.ascontiguousarray(source, dtype=np.int16).reshape((n,))
+        return cls(filename=filename, warnings=list(warnings or []), axes_used=axes_used, source=source,
+                   source_files=list(source_files or ([filename] if filename else [])),
+                   messages=list(messages or []), offsets=dict(offsets or {}), **arrays)
 
     @property
     def end_position(self) -> np.ndarray:

@@ -1,0 +1,188 @@
+"""The G-code front end: RS274/NGC as LinuxCNC reads it for a 3-axis mill, into a :class:`Program`.
+
+The language (DESIGN.md section 6 and issue 12): G0-G3 (centre and radius forms, full circles,
+helices, P turns), G4, G10 L1/L2/L10/L11/L20, G17-G19, G20/G21, G28/G28.1/G30/G30.1, G43/G43.1/
+G43.2/G49 with a LinuxCNC tool table, G52, G53, G54-G59.3, G73, G74, G80-G89 with G98/G99, G90/
+G91, G90.1/G91.1, G92/G92.1/G92.2/G92.3, G93/G94; numbered, named and predefined parameters,
+``[expressions]`` with every LinuxCNC operator and function; O-word subroutines (in the program
+or in ``<name>.ngc`` files on a search path), loops and conditionals; M0/M1/M2/M30, M70-M73;
+``(MSG,...)``, ``(PRINT,...)``, ``(DEBUG,...)``. Words that do not change the path (S, T, M3-M9,
+M19, M48-M53, M60-M68, M100-M199, G40, G61, G64, G97) are accepted with one warning per kind.
+What is still not supported (cutter compensation, rotary and UVW axes, splines, lathe cycles,
+probing, spindle-synchronised motion) is an error that names the feature.
+
+Every output is in machine coordinates: a block's positions include the work offsets, G92 and
+the tool length offset in effect when it ran.
+
+Stages, one module each: :mod:`.lexer` (comments and blanks out), :mod:`.expressions` (values),
+:mod:`.reader` (a line into a block), :mod:`.parameters`, :mod:`.interpreter` (modal state and
+one block's execution), :mod:`.arcs`, :mod:`.cycles`, :mod:`.owords` (control flow),
+:mod:`.tooltable`, :mod:`.runner` (the line loop and its fast path), :mod:`.assemble` (numpy
+columns), :mod:`.codes` (tables).
+
+Deliberate leniencies: a program may end without M2/M30 or without its closing ``%``
+(LinuxCNC refuses such a file; a simulator taking snippets should not); lines are not limited
+to LinuxCNC's 256 characters; a UTF-8 byte-order mark is skipped; a subroutine may be called
+before its definition in the file; subroutine files are also looked for in the program's own
+directory (after the subroutine path), as LinuxCNC looks in PROGRAM_PREFIX.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..errors import GCodeError
+from ..program import Program
+from .assemble import build_program
+from .interpreter import Interpreter
+from .owords import Source
+from .problems import LexError, LineError, SourceError
+from .runner import TRAILING_SPACE, LinePlace, column_of, run
+from .tooltable import ToolTable, read_tool_table
+
+__all__ = ["parse_gcode", "parse_file", "read_tool_table", "GCodeError", "ToolTable",
+           "DEFAULT_MAX_LOOP_ITERATIONS"]
+
+#: Loop iterations (jumps back) allowed in one program run before it counts as a runaway loop.
+DEFAULT_MAX_LOOP_ITERATIONS = 1_000_000
+
+
+def parse_gcode(text: str, filename: str | None = None, start=(0.0, 0.0, 0.0), *,
+                block_delete: bool = True, subroutine_path=(), tool_table=None,
+                max_loop_iterations: int = DEFAULT_MAX_LOOP_ITERATIONS) -> Program:
+    """Parse, validate and run an RS274/NGC program (LinuxCNC dialect) into a :class:`Program`.
+
+    Parameters
+    ----------
+    text : str
+        The program text; lines end with ``\\n`` (a trailing ``\\r`` is ignored).
+    filename : str, optional
+        Named in errors and kept on the program.
+    start : sequence of 3 float
+        Machine position before the first block, mm.
+    block_delete : bool
+        LinuxCNC's block-delete switch (on by default, as in LinuxCNC): lines starting with
+        ``/`` are skipped. Off: the ``/`` is ignored and the line runs.
+    subroutine_path : sequence of str or Path
+        Directories searched, in order, for ``<name>.ngc`` when ``o<name> call`` names a
+        subroutine the program does not define (LinuxCNC's SUBROUTINE_PATH).
+    tool_table : str, Path or ToolTable, optional
+        LinuxCNC tool table (``.tbl``, lengths in mm) for G43; without one, tool length
+        offsets are 0 and G43 gives one warning.
+    max_loop_iterations : int
+        Jumps back of O-word loops allowed before the run stops as a runaway loop.
+
+    Returns
+    -------
+    Program
+        One row per block that moves or holds the machine: positions in machine mm (G20
+        converted, offsets applied), feeds in mm/s, G93 block times and G4 dwells in s.
+
+    Raises
+    ------
+    GCodeError
+        The first invalid or unsupported word: message, file, 1-based line and column (the
+        subroutine file and its line when the error is in one).
+    """
+    try:
+        sx, sy, sz = (float(v) for v in start)
+    except (TypeError, ValueError):
+        raise ValueError(f"start must be three numbers (mm), got {start!r}") from None
+    if not (math.isfinite(sx) and math.isfinite(sy) and math.isfinite(sz)):
+        raise ValueError(f"start must be finite, got {start!r}")
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    if tool_table is not None and not isinstance(tool_table, ToolTable):
+        tool_table = read_tool_table(tool_table)
+    path = [Path(p) for p in subroutine_path]
+    if filename:
+        path.append(Path(filename).resolve().parent)
+    lines = text.split("\n")
+    del text
+    lines.insert(0, "")
+    ip = Interpreter(filename, (sx, sy, sz), block_delete, path, tool_table, max_loop_iterations)
+    main = Source(filename, lines)
+    first, percent = _opening(lines, filename, block_delete)
+    try:
+        run(ip, main, first, percent)
+    except LinePlace as place:
+        exc = place.exc
+        if isinstance(exc, LexError):
+            column = exc.column
+        else:
+            words = ip.last_words if ip.line == place.lineno else None
+            column = column_of(exc.keys, words, place.s, block_delete)
+        raise GCodeError(exc.message, place.source.name, place.lineno, column) from None
+    except SourceError as exc:
+        raise GCodeError(exc.message, exc.file, exc.line, exc.column) from None
+    lines.clear()  # the per-line strings are the largest transient; free them before the arrays
+    return build_program(ip, (sx, sy, sz))
+
+
+def _opening(lines, filename, block_delete):
+    """First line to run and whether the program opened with ``%``."""
+    first = 1
+    while first < len(lines) and not lines[first].strip(TRAILING_SPACE):
+        first += 1
+    if first < len(lines) and lines[first].lstrip(TRAILING_SPACE).startswith("%"):
+        opening = lines[first].rstrip(TRAILING_SPACE)
+        rest = opening.lstrip(TRAILING_SPACE)[1:].strip(" \t\r")
+        if rest and not rest.startswith((";", "(")):
+            col = len(opening) - len(opening.lstrip(TRAILING_SPACE)) + 2
+            raise GCodeError("text after the opening '%' on its line", filename, first, col)
+        if rest.startswith("("):
+            from .lexer import close_line
+
+            try:
+                close_line(rest, block_delete)
+            except LexError as exc:
+                raise GCodeError(exc.message, filename, first, exc.column + (len(opening) - len(rest))) from None
+        return first + 1, True
+    return 1, False
+
+
+def parse_file(path, start=(0.0, 0.0, 0.0), *, block_delete: bool = True, subroutine_path=(),
+               tool_table=None, max_loop_iterations: int = DEFAULT_MAX_LOOP_ITERATIONS) -> Program:
+    """Read a G-code file (UTF-8) and parse it with :func:`parse_gcode`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The program file.
+    start : sequence of 3 float
+        Machine position before the first block, mm.
+    block_delete : bool
+        Skip lines starting with ``/`` (LinuxCNC's default).
+    subroutine_path : sequence of str or Path
+        Directories for ``<name>.ngc`` subroutine files; the program's own directory is
+        searched last.
+    tool_table : str, Path or ToolTable, optional
+        LinuxCNC tool table for G43 (lengths in mm).
+    max_loop_iterations : int
+        As in :func:`parse_gcode`.
+
+    Returns
+    -------
+    Program
+
+    Raises
+    ------
+    GCodeError
+        The file cannot be read or is not UTF-8 text (line 0), or the program is invalid.
+    """
+    name = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise GCodeError(f"cannot read program: {exc.strerror or exc}", file=name, line=0, column=0) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        bad_line = data.count(b"\n", 0, exc.start) + 1
+        raise GCodeError(f"program is not UTF-8 text (byte 0x{data[exc.start]:02x} on line {bad_line})",
+                         file=name, line=0, column=0) from None
+    del data  # a million-line file: keep one copy of the text, not two
+    return parse_gcode(text, filename=name, start=start, block_delete=block_delete,
+                       subroutine_path=subroutine_path, tool_table=tool_table,
+                       max_loop_iterations=max_loop_iterations)

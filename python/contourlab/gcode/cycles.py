@@ -1,0 +1,204 @@
+"""Canned cycles G73, G74, G81-G89 expanded into the moves LinuxCNC makes (``convert_cycle_xy``).
+
+The drilling axis is the plane normal (Z in G17, Y in G18, X in G19); "down" is towards smaller
+values of it. Per block: if the tool is below R, it first rapids up to R. Each of the L repeats
+then positions in the plane (at the current height on the first repeat when that is above R,
+otherwise at the clearance height) and drops to R; the cycle body follows; the clearance height
+is R (G99) or the height before the first cycle of the series (G98), whichever LinuxCNC's rule
+picks. In G91, X and Y (in-plane) are increments repeated L times, R is relative to the height
+at the start of the series and the bottom is relative to R. R, the bottom, P, Q and I/J/K of G87
+carry over to the next block of the same cycle. Peck cycles back off by LinuxCNC's default peck
+clearance (0.050 in), or by P when the block gives one, as LinuxCNC does. G74/G84 feed in and
+back out at the feed rate (no spindle synchronisation is simulated).
+"""
+
+from __future__ import annotations
+
+from .codes import PECK_CLEARANCE_MM, gname
+from .problems import LineError
+
+# (first in-plane axis, second in-plane axis, drilling axis) per plane normal, as LinuxCNC's
+# convert_cycle_xy / _zx / _yz name them aa, bb, cc.
+_CYCLE_AXES = {2: (0, 1, 2), 1: (2, 0, 1), 0: (1, 2, 0)}
+_AXIS = "XYZ"
+_PLANE = {2: "XY", 1: "XZ", 0: "YZ"}
+
+
+def run_cycle(ip, motion: int, v: dict) -> None:
+    """Execute one block of a canned cycle.
+
+    Parameters
+    ----------
+    ip : Interpreter
+        State to read and moves to emit (program units in, machine mm out).
+    motion : int
+        The cycle's G code times ten (730, 740, 810 ... 890).
+    v : dict
+        The block's words (program units).
+    """
+    keys = (("G", motion), ("AXIS",), ("FIRST",))
+    if ip.feed_rate == 0.0:
+        raise LineError("Cannot feed with zero feed rate (canned cycle; no F word since the start or the "
+                        "last G94)", keys)
+    if ip.inverse_time:
+        raise LineError("Cannot use inverse time feed with canned cycles", keys)
+    first = ip.motion_mode != motion
+    r_word = v.get("R")
+    if r_word is None:
+        if first:
+            raise LineError("R clearance plane unspecified in cycle", keys)
+        r_word = ip.cycle_r
+    repeats = v.get("L", -1)
+    if repeats == 0:
+        raise LineError("Cannot do zero repeats of cycle", (("L", "L", 1),))
+    if repeats < 0:
+        repeats = 1
+    a_ax, b_ax, c_ax = _CYCLE_AXES[ip.normal]
+    c_letter = _AXIS[c_ax]
+    if first and v.get(c_letter) is None:
+        raise LineError(f"{c_letter} value unspecified in {_PLANE[ip.normal].lower()} plane canned cycle", keys)
+    c_number = v[c_letter] if v.get(c_letter) is not None else ip.cycle_cc
+    current = [ip.program_position(a) for a in range(3)]
+    current_cc = current[c_ax]
+    if ip.cycle_il_flag:
+        old_cc = ip.cycle_il
+    else:
+        old_cc = ip.cycle_il = current_cc
+        ip.cycle_il_flag = True
+    a_word, b_word = v.get(_AXIS[a_ax]), v.get(_AXIS[b_ax])
+    if ip.absolute:
+        a_inc = b_inc = 0.0
+        r = r_word
+        cc = c_number
+        aa = current[a_ax] if a_word is None else a_word
+        bb = current[b_ax] if b_word is None else b_word
+    else:
+        a_inc = 0.0 if a_word is None else a_word
+        b_inc = 0.0 if b_word is None else b_word
+        r = r_word + old_cc
+        cc = r + c_number
+        aa, bb = current[a_ax], current[b_ax]
+    if r < cc:
+        raise LineError(f"R less than {c_letter} in cycle in {_PLANE[ip.normal]} plane (R is the retract "
+                        f"height, {c_letter} the bottom)", (("L", "R", 1),))
+
+    def point(a, b, c):
+        p = [0.0, 0.0, 0.0]
+        p[a_ax], p[b_ax], p[c_ax] = a, b, c
+        return p
+
+    def traverse(a, b, c):
+        ip.move_program(0, point(a, b, c))
+
+    def feed(a, b, c):
+        ip.move_program(10, point(a, b, c))
+
+    if old_cc < r:
+        traverse(current[a_ax], current[b_ax], r)
+        old_cc = r
+        current_cc = old_cc
+    clear_cc = r if ip.retract_r_plane else old_cc
+
+    p_word, q_word = v.get("P"), v.get("Q")
+    dwell = 0.0
+    delta = 0.0
+    peck_clearance = PECK_CLEARANCE_MM / ip.scale if p_word is None else p_word
+    if motion in (820, 860, 880, 890):
+        if first and p_word is None:
+            raise LineError(f"Dwell time P word missing with {gname(motion)}", keys)
+        dwell = ip.cycle_p if p_word is None else p_word
+        ip.cycle_p = dwell
+    elif motion in (740, 840):
+        dwell = ip.cycle_p if p_word is None else p_word
+        ip.cycle_p = dwell
+    if motion in (730, 830):
+        if first and q_word is None:
+            raise LineError(f"Q word missing with {gname(motion)}", keys)
+        delta = ip.cycle_q if q_word is None else q_word
+        ip.cycle_q = delta
+        if delta <= 0.0:
+            raise LineError("Negative or zero q value used", (("L", "Q", 1),))
+    if motion in (740, 840, 860, 870, 880):
+        if ip.spindle == 0:
+            raise LineError(f"Spindle not turning in {gname(motion)}", keys)
+        if motion == 840 and ip.spindle < 0:
+            raise LineError("Spindle turning counterclockwise in G84", keys)
+        if motion == 740 and ip.spindle > 0:
+            raise LineError("Spindle turning clockwise in G74", keys)
+    if motion == 870:
+        ijk = []
+        for letter, attr in (("I", "cycle_i"), ("J", "cycle_j"), ("K", "cycle_k")):
+            value = v.get(letter)
+            if value is None:
+                if first:
+                    raise LineError(f"{letter} word missing with G87", keys)
+                value = getattr(ip, attr)
+            setattr(ip, attr, value)
+            ijk.append(value)
+        gi, gj, gk = ijk
+        middle = cc + gk if not ip.absolute else gk
+
+    for repeat in range(repeats, 0, -1):
+        aa += a_inc
+        bb += b_inc
+        if repeat == repeats and current_cc > r:
+            traverse(aa, bb, current_cc)
+            traverse(aa, bb, r)
+        else:
+            traverse(aa, bb, clear_cc)
+            if clear_cc > r:
+                traverse(aa, bb, r)
+        if motion == 810:
+            feed(aa, bb, cc)
+            traverse(aa, bb, clear_cc)
+        elif motion == 820:
+            feed(aa, bb, cc)
+            ip.dwell(dwell)
+            traverse(aa, bb, clear_cc)
+        elif motion in (730, 830):
+            depth = r - delta
+            while depth > cc:
+                feed(aa, bb, depth)
+                if motion == 830:
+                    traverse(aa, bb, r)
+                traverse(aa, bb, depth + peck_clearance)
+                depth -= delta
+            feed(aa, bb, cc)
+            traverse(aa, bb, clear_cc)
+        elif motion in (740, 840):
+            feed(aa, bb, cc)
+            ip.dwell(dwell)
+            feed(aa, bb, clear_cc)
+        elif motion == 850:
+            feed(aa, bb, cc)
+            feed(aa, bb, r)
+            traverse(aa, bb, clear_cc)
+        elif motion == 860:
+            feed(aa, bb, cc)
+            ip.dwell(dwell)
+            traverse(aa, bb, clear_cc)
+        elif motion == 870:
+            oa, ob = aa + gi, bb + gj
+            traverse(oa, ob, r)
+            traverse(oa, ob, cc)
+            traverse(aa, bb, cc)
+            feed(aa, bb, middle)
+            feed(aa, bb, cc)
+            traverse(oa, ob, cc)
+            traverse(oa, ob, clear_cc)
+            traverse(aa, bb, clear_cc)
+        elif motion == 880:
+            feed(aa, bb, cc)
+            ip.dwell(dwell)
+            ip.stop()
+            # The operator retracts by hand after the stop; LinuxCNC then takes the tool to be at
+            # the clearance height, so the path continues from there.
+            traverse(aa, bb, clear_cc)
+        elif motion == 890:
+            feed(aa, bb, cc)
+            ip.dwell(dwell)
+            feed(aa, bb, clear_cc)
+    ip.cycle_cc = c_number
+    ip.cycle_l = repeats
+    ip.cycle_r = r_word
+    ip.motion_mode = motion

@@ -1,0 +1,923 @@
+"""Interpreter state and the execution of one block, in LinuxCNC's order (``execute_block``).
+
+State is kept in machine millimetres: ``pos`` is where the machine is, ``origin`` the active
+work offset (G54-G59.3), ``g92`` the G92/G52 offset, ``tool`` the tool length offset; a program
+coordinate is ``(pos - origin - g92 - tool) / scale``. ``off`` is the sum of the three offsets,
+the one number the fast path needs per axis.
+
+Order within a line, after all of it has been read and its parameter settings made: comment
+and message, feed mode, F, S, T, M62-M68, M6/M61, M3-M5, M70-M73, M7-M9, M48-M53, M100-M199, G4,
+plane, units, G40, tool length, coordinate system, path mode, distance modes, retract mode,
+G10/G28/G30/G52/G92, motion (as modified by G53), stops.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from array import array
+from pathlib import Path
+
+from ..program import ARC_CCW, ARC_CW, DWELL, LINE, RAPID, STOP
+from .arcs import arc_center, check_arc_words
+from .codes import (CYCLES, G_AXIS_USERS, G_CACHE, G_SUPPORTED, G_UNSUPPORTED, G_WARN, M_CACHE, M_GROUPS,
+                    M_MAX_PER_LINE, M_UNSUPPORTED, M_WARN, MM_PER_INCH, WORD_FEATURES, gname)
+from .cycles import run_cycle
+from .expressions import check_integer
+from .owords import Flow, Source
+from .parameters import Parameters
+from .problems import LexError, LineError
+from .reader import MSG_N_WORD, read_block
+
+_MSG_PREFIXES = ("msg,", "print,", "debug,", "logopen,", "logappend,", "logclose", "log,")
+
+
+def gcode10(v: float) -> int:
+    """A G word's value as code*10 (LinuxCNC ``read_g``)."""
+    v10 = 10.0 * v
+    shown = f"{v:g}"
+    if not math.isfinite(v10):
+        raise LineError(f"G code out of range: G{shown}", (("GVAL", v),))
+    value = math.floor(v10)
+    frac = v10 - value
+    if frac > 0.999:
+        value = math.ceil(v10)
+    elif frac > 0.001:
+        raise LineError(f"G code out of range: G{shown} (a G code has at most one decimal, like G61.1)",
+                        (("GVAL", v),))
+    value = int(value)
+    if value > 999:
+        raise LineError(f"G code out of range: G{shown}", (("GVAL", v),))
+    if value < 0:
+        raise LineError(f"Negative G code used: G{shown}", (("GVAL", v),))
+    return value
+
+
+def _integer(v: float, what: str, keys) -> int:
+    try:
+        return check_integer(v, what, 0)
+    except LexError as exc:
+        raise LineError(exc.message, keys) from None
+
+
+class Interpreter:
+    """One program run: modal state, offsets, parameters, control flow and the block buffers.
+
+    Parameters
+    ----------
+    filename : str or None
+        The main program, for messages.
+    start : tuple of 3 float
+        Machine position before the first block, mm.
+    block_delete : bool
+        Skip lines starting with ``/``.
+    search_path : list of Path
+        Directories for subroutine files.
+    tool_table : ToolTable or None
+        Tool lengths for G43.
+    max_loop_iterations : int
+        Loop iterations allowed before a loop is taken as runaway.
+    """
+
+    def __init__(self, filename, start, block_delete, search_path, tool_table, max_loop_iterations):
+        self.filename = filename
+        self.block_delete = block_delete
+        self.pos = list(start)
+        self.scale = 1.0
+        self.inch = False
+        self.absolute = True
+        self.ijk_absolute = False
+        self.inverse_time = False
+        self.feed_rate = 0.0  # mm/min, physical; zero means unset, as in rs274ngc
+        self.motion_mode = 800
+        self.normal = 2
+        self.origin_index = 1
+        self.origin = [0.0, 0.0, 0.0]
+        self.g92 = [0.0, 0.0, 0.0]
+        self.tool = [0.0, 0.0, 0.0]
+        self.tool_active = False
+        self.off = [0.0, 0.0, 0.0]
+        self.retract_r_plane = False  # G98
+        self.cycle_r = self.cycle_cc = self.cycle_p = self.cycle_q = 0.0
+        self.cycle_i = self.cycle_j = self.cycle_k = 0.0
+        self.cycle_l = 1
+        self.cycle_il = 0.0
+        self.cycle_il_flag = False
+        self.spindle = 0
+        self.speed = 0.0
+        self.current_tool = 0
+        self.selected_tool = -1
+        self.tool_table = tool_table
+        self.tools_set: dict = {}  # tool -> (offset, diameter) set by G10 L1/L10/L11
+        self.saved_modal = None  # M70
+        self.return_value = 0.0
+        self.value_returned = 0.0
+        self.line = 0
+        self.rec = array("d")  # per block: motion, end x y z, feed mm/s, line, normal axis
+        self.arcs = array("d")  # per arc: block index, centre x y z, extra turns
+        self.extras = array("d")  # per dwell / inverse-time block: index, kind (0 dwell, 1 time), s
+        self.sources = array("d")  # (block index, source index) where the source file changes
+        self.source_names: list = [filename]
+        self.source_index = 0
+        self.nblk = 0
+        self.warned: dict = {}
+        self.warnings: list = []
+        self.messages: list = []
+        self.params = Parameters(self._predefined(), self.program_position)
+        self.params.values[5220] = 1.0
+        self.flow = Flow(self, search_path, max_loop_iterations)
+        self.source = None
+
+    # ------------------------------------------------------------------ positions and moves
+
+    def update_offsets(self) -> None:
+        o, g, t = self.origin, self.g92, self.tool
+        self.off = [o[0] + g[0] + t[0], o[1] + g[1] + t[1], o[2] + g[2] + t[2]]
+
+    def program_position(self, axis: int) -> float:
+        """Current position along ``axis`` in program units and coordinates."""
+        return (self.pos[axis] - self.off[axis]) / self.scale
+
+    def to_machine(self, prog) -> list:
+        """Program coordinates (program units) -> machine mm."""
+        s, off = self.scale, self.off
+        return [prog[0] * s + off[0], prog[1] * s + off[1], prog[2] * s + off[2]]
+
+    def move_program(self, kind: int, prog) -> None:
+        """A G0 (kind 0) or G1 (kind 10) move to a point in program coordinates."""
+        self.emit(kind, self.to_machine(prog))
+
+    def emit(self, kind: int, target) -> None:
+        """A straight move to a machine position (mm) at rapid (0) or the feed rate (10)."""
+        x, y, z = target
+        if kind == 0:
+            self.rec.extend((RAPID, x, y, z, math.nan, self.line, self.normal))
+        elif self.inverse_time:
+            self.rec.extend((LINE, x, y, z, math.nan, self.line, self.normal))
+            self.extras.extend((self.nblk, 1.0, 60.0 / self._inverse_f))
+        else:
+            self.rec.extend((LINE, x, y, z, self.feed_rate / 60.0, self.line, self.normal))
+        self.nblk += 1
+        self.pos = [x, y, z]
+
+    def dwell(self, seconds: float) -> None:
+        x, y, z = self.pos
+        self.rec.extend((DWELL, x, y, z, math.nan, self.line, self.normal))
+        self.extras.extend((self.nblk, 0.0, seconds))
+        self.nblk += 1
+
+    def stop(self) -> None:
+        x, y, z = self.pos
+        self.rec.extend((STOP, x, y, z, math.nan, self.line, self.normal))
+        self.nblk += 1
+
+    def set_source(self, source, nblk: int) -> None:
+        """Blocks from index ``nblk`` on come from ``source``."""
+        self.source = source
+        try:
+            index = self.source_names.index(source.name)
+        except ValueError:
+            self.source_names.append(source.name)
+            index = len(self.source_names) - 1
+        if index != self.source_index:
+            self.sources.extend((nblk, index))
+            self.source_index = index
+
+    # ------------------------------------------------------------------ messages
+
+    def warn(self, word: str, what: str) -> None:
+        if word not in self.warned:
+            self.warned[word] = self.line
+            where = "" if self.source is None or self.source.name == self.filename else f" of {self.source.name}"
+            self.warnings.append(f"{word} does not affect the simulation ({what}; first on line {self.line}{where})")
+
+    def note(self, key: str, message: str) -> None:
+        """A warning shown once per kind."""
+        if key not in self.warned:
+            self.warned[key] = self.line
+            self.warnings.append(message)
+
+    def _comment(self, text: str) -> None:
+        low = text.lstrip().lower()
+        for prefix in _MSG_PREFIXES:
+            if low.startswith(prefix):
+                kind = prefix.rstrip(",")
+                body = text.lstrip()[len(prefix):]
+                if kind in ("print", "debug", "log"):
+                    body = self._substitute(body)
+                if kind in ("msg", "print", "debug"):
+                    self.messages.append((kind, self.source.name if self.source else self.filename, self.line,
+                                          body.strip() if kind == "msg" else body))
+                return
+
+    def _substitute(self, body: str) -> str:
+        """LinuxCNC's parameter substitution in (PRINT,...) and (DEBUG,...): #n and #<name>."""
+        out = []
+        i, n = 0, len(body)
+        while i < n:
+            c = body[i]
+            if c == "#":
+                j = i + 1
+                if j < n and body[j] == "<":
+                    k = body.find(">", j)
+                    if k > 0:
+                        name = body[j + 1:k].replace(" ", "").replace("\t", "").lower()
+                        try:
+                            out.append(f"{self.params.named(name, 0):.6f}")
+                        except LexError:
+                            out.append("######")
+                        i = k + 1
+                        continue
+                k = j
+                while k < n and body[k].isdigit():
+                    k += 1
+                if k > j and 1 <= int(body[j:k]) <= 5601:
+                    out.append(f"{self.params.numbered(int(body[j:k])):.6f}")
+                    i = k
+                    continue
+            out.append(c)
+            i += 1
+        return "".join(out)
+
+    # ------------------------------------------------------------------ sources
+
+    def load_source(self, path) -> Source:
+        """Read a subroutine file into a :class:`Source`."""
+        try:
+            text = Path(path).read_bytes().decode("utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise LineError(f"Unable to open file <{path}>: {getattr(exc, 'strerror', None) or exc}") from None
+        if text.startswith("\ufeff"):
+            text = text[1:]
+        lines = text.split("\n")
+        lines.insert(0, "")
+        return Source(str(path), lines)
+
+    def read_condition(self, source, line: int) -> float:
+        """Evaluate the condition of an ``elseif`` on ``line`` of ``source`` (errors placed there)."""
+        from .problems import SourceError
+
+        saved = self.line
+        try:
+            block = read_block(source.lines[line], self.block_delete, self.params)
+        except LexError as exc:
+            raise SourceError(exc.message, source.name, line, exc.column) from None
+        finally:
+            self.line = saved
+        ow = block.oword
+        if ow is None or not ow.args:
+            raise SourceError(f"o<{ow.name if ow else '?'}> elseif needs a condition [expression]", source.name,
+                              line, 1)
+        return ow.args[0]
+
+    # ------------------------------------------------------------------ subroutine support
+
+    def set_return_value(self, value) -> None:
+        if value is None:
+            self.return_value, self.value_returned = 0.0, 0.0
+        else:
+            self.return_value, self.value_returned = float(value), 1.0
+
+    def modal_state(self) -> dict:
+        return {"scale": self.scale, "inch": self.inch, "absolute": self.absolute, "ijk": self.ijk_absolute,
+                "inverse": self.inverse_time, "feed": self.feed_rate, "normal": self.normal,
+                "retract": self.retract_r_plane, "origin": self.origin_index, "spindle": self.spindle,
+                "speed": self.speed}
+
+    def restore_modal(self, state: dict) -> None:
+        self.scale, self.inch = state["scale"], state["inch"]
+        self.absolute, self.ijk_absolute = state["absolute"], state["ijk"]
+        self.inverse_time, self.feed_rate = state["inverse"], state["feed"]
+        self.normal, self.retract_r_plane = state["normal"], state["retract"]
+        self.spindle, self.speed = state["spindle"], state["speed"]
+        if state["origin"] != self.origin_index:
+            self.select_origin(state["origin"])
+
+    # ------------------------------------------------------------------ offsets
+
+    def select_origin(self, index: int) -> None:
+        """Make coordinate system ``index`` (1 = G54 ... 9 = G59.3) active."""
+        self.origin_index = index
+        base = 5201 + 20 * index
+        self.origin = [self.params.values[base + a] for a in range(3)]
+        self.params.values[5220] = float(index)
+        self.update_offsets()
+
+    def _tool_entry(self, number: int, what: str, keys):
+        """(offset mm, diameter mm) of a tool, from G10 L1 settings or the tool table."""
+        if number in self.tools_set:
+            return self.tools_set[number]
+        if number == 0:
+            return (0.0, 0.0, 0.0), 0.0
+        if self.tool_table is None:
+            self.note("tooltable", f"{what}: no tool table given (--tool-table FILE), so tool length offsets "
+                      f"are 0 (first on line {self.line})")
+            return (0.0, 0.0, 0.0), 0.0
+        tool = self.tool_table.get(number)
+        if tool is None:
+            raise LineError(f"Requested tool {number} not found in the tool table {self.tool_table.filename}",
+                            keys)
+        return tool.offset, tool.diameter
+
+    # ------------------------------------------------------------------ predefined parameters
+
+    def _predefined(self) -> dict:
+        def pos(a):
+            return lambda: self.program_position(a)
+
+        def flag(f):
+            return lambda: 1.0 if f() else 0.0
+
+        return {
+            "_vmajor": lambda: 2.0, "_vminor": lambda: 9.0,
+            "_line": lambda: float(self.line),
+            "_motion_mode": lambda: float(self.motion_mode),
+            "_plane": lambda: {2: 170.0, 1: 180.0, 0: 190.0}[self.normal],
+            "_ccomp": lambda: 400.0,
+            "_metric": flag(lambda: not self.inch), "_imperial": flag(lambda: self.inch),
+            "_absolute": flag(lambda: self.absolute), "_incremental": flag(lambda: not self.absolute),
+            "_inverse_time": flag(lambda: self.inverse_time),
+            "_units_per_minute": flag(lambda: not self.inverse_time), "_units_per_rev": lambda: 0.0,
+            "_coord_system": lambda: float(530 + 10 * self.origin_index if self.origin_index < 7
+                                           else 584 + self.origin_index),
+            "_tool_offset": flag(lambda: self.tool_active),
+            "_retract_r_plane": flag(lambda: self.retract_r_plane),
+            "_retract_old_z": flag(lambda: not self.retract_r_plane),
+            "_spindle_rpm_mode": lambda: 1.0, "_spindle_css_mode": lambda: 0.0,
+            "_ijk_absolute_mode": flag(lambda: self.ijk_absolute),
+            "_lathe_diameter_mode": lambda: 0.0, "_lathe_radius_mode": lambda: 0.0,
+            "_spindle_on": flag(lambda: self.spindle != 0), "_spindle_cw": flag(lambda: self.spindle > 0),
+            "_mist": lambda: 0.0, "_flood": lambda: 0.0,
+            "_speed_override": lambda: 1.0, "_feed_override": lambda: 1.0, "_adaptive_feed": lambda: 0.0,
+            "_feed_hold": lambda: 0.0,
+            "_feed": lambda: self.feed_rate / self.scale, "_rpm": lambda: self.speed,
+            "_x": pos(0), "_y": pos(1), "_z": pos(2),
+            "_a": lambda: 0.0, "_b": lambda: 0.0, "_c": lambda: 0.0,
+            "_u": lambda: 0.0, "_v": lambda: 0.0, "_w": lambda: 0.0,
+            "_abs_x": lambda: self.pos[0] / self.scale, "_abs_y": lambda: self.pos[1] / self.scale,
+            "_abs_z": lambda: self.pos[2] / self.scale,
+            "_current_tool": lambda: float(self.current_tool), "_current_pocket": lambda: float(self.current_tool),
+            "_selected_tool": lambda: float(self.selected_tool),
+            "_selected_pocket": lambda: float(self.selected_tool),
+            "_value": lambda: self.return_value, "_value_returned": lambda: self.value_returned,
+            "_task": lambda: 1.0,
+            "_call_level": lambda: float(len(self.flow.frames)), "_remap_level": lambda: 0.0,
+        }
+
+    # ------------------------------------------------------------------ one line
+
+    def run_exact(self, s: str, lineno: int):
+        """Read line ``s`` exactly and run it. Returns a jump ``(source, line)`` or None."""
+        self.line = lineno
+        block = read_block(s, self.block_delete, self.params)
+        self.last_words = block.words
+        if block.kind != "ok":
+            return block.kind
+        for text, _ in block.comments:
+            self._comment(text)
+        if block.oword is not None:
+            return self.flow.execute(self.source, lineno, block.oword)
+        self._apply_settings(block.settings)
+        if not block.words:
+            return None
+        v, gl, ml, bad = collect(block.words)
+        self.execute(v, gl, ml, bad)
+        return None
+
+    def _apply_settings(self, settings) -> None:
+        params = self.params
+        for target, _, col in settings:
+            params.check_settable(target, col)
+        for target, value, _ in settings:
+            params.assign(target, value)
+
+    def execute(self, v: dict, gl, ml, bad_word) -> None:
+        """Run one block of collected words (program units) in LinuxCNC's order."""
+        x, y, z = v.get("X"), v.get("Y"), v.get("Z")
+        # ---- G codes into modal groups
+        groups = {}
+        if gl is not None:
+            for c in gl:
+                group = G_SUPPORTED.get(c)
+                if group is None:
+                    unsupported = G_UNSUPPORTED.get(c)
+                    if unsupported is not None:
+                        raise LineError(f"{unsupported[1]} ({gname(c)}) is not supported", (("G", c),))
+                    raise LineError(f"Unknown G code used: {gname(c)}", (("G", c),))
+                prev = groups.get(group)
+                if prev is not None:
+                    if group == 1 and c == 800:
+                        continue  # rs274ngc: G80 beside another motion code is ignored
+                    if not (group == 1 and prev == 800):
+                        raise LineError(f"Two G codes used from the same modal group: {gname(prev)} and {gname(c)}",
+                                        (("G", c, 2 if prev == c else 1),))
+                groups[group] = c
+            for group in (7, 13, 14):
+                c = groups.get(group)
+                if c is not None:
+                    self.warn(gname(c), G_WARN[c])
+        g_motion = groups.get(1)
+        g_mode0 = groups.get(0)
+        g_tlo = groups.get(8)
+        if bad_word is not None:
+            raise LineError(f"{WORD_FEATURES[bad_word]} is not supported", (("L", bad_word, 1),))
+        # ---- M codes into modal groups
+        mg = {}
+        user_m = None
+        if ml is not None:
+            if len(ml) > M_MAX_PER_LINE:
+                raise LineError(f"Too many M codes on line (at most {M_MAX_PER_LINE})",
+                                (("L", "M", M_MAX_PER_LINE + 1),))
+            for c in ml:
+                if 100 <= c <= 199:
+                    group = 11
+                    user_m = c
+                else:
+                    group = M_GROUPS.get(c)
+                if group is None:
+                    if c < 0:
+                        raise LineError(f"Negative M code used: M{c}", (("M", c),))
+                    if c > 199:
+                        raise LineError(f"M code greater than 199: M{c}", (("M", c),))
+                    if c in M_UNSUPPORTED:
+                        raise LineError(f"{M_UNSUPPORTED[c]} (M{c}) is not supported", (("M", c),))
+                    raise LineError(f"Unknown M code used: M{c}", (("M", c),))
+                if group in mg:
+                    raise LineError(f"Two M codes used from the same modal group: M{mg[group]} and M{c}",
+                                    (("M", c, 2 if mg[group] == c else 1),))
+                mg[group] = c
+        m_stop = mg.get(4)
+        m_io = mg.get(5)
+        m_override = mg.get(9)
+
+        # ---- which code the axis words belong to (rs274ngc enhance_block)
+        axis_flag = x is not None or y is not None or z is not None
+        vi, vj, vk = v.get("I"), v.get("J"), v.get("K")
+        ijk_flag = vi is not None or vj is not None or vk is not None
+        axis_user = g_mode0 if g_mode0 in G_AXIS_USERS else (431 if g_tlo in (431, 432) and axis_flag else None)
+        if g_motion is not None:
+            if g_motion == 800 and axis_flag and axis_user is None:
+                raise LineError("Cannot use axis values with G80", (("AXIS",),))
+            if axis_user is not None and axis_flag and g_motion != 800:
+                raise LineError(f"Cannot use two G codes that both use axis values: {gname(g_motion)} and "
+                                f"{gname(axis_user)}", (("G", axis_user),))
+            mtb = g_motion
+        elif axis_flag and axis_user is None:
+            if self.motion_mode == 800:
+                raise LineError("Cannot use axis values without a G code that uses them "
+                                "(no motion mode is active: program G0, G1, G2 or G3)", (("AXIS",),))
+            mtb = self.motion_mode
+        elif ijk_flag and (self.motion_mode == 20 or self.motion_mode == 30) and axis_user is None:
+            mtb = self.motion_mode
+        else:
+            mtb = -1
+        is_arc = mtb == 20 or mtb == 30
+        is_cycle = mtb in CYCLES
+        if g_mode0 == 530 and mtb not in (0, 10):
+            raise LineError("Must use G0 or G1 with G53", (("G", 530),))
+        motion_keys = (("G", mtb), ("AXIS",), ("FIRST",))
+
+        # ---- words that need a code to use them (rs274ngc check_items)
+        vp, vq, vr, vl, ve, vh, vd = (v.get(k) for k in "PQRLEHD")
+        g10 = g_mode0 == 100
+        if g_mode0 == 40:
+            if vp is None:
+                raise LineError("Dwell time missing with G4 (P word, seconds)", (("G", 40),))
+            if is_arc:
+                raise LineError("G4 not allowed with G2 or G3 because they both use P", (("G", 40),))
+        if ijk_flag and not (is_arc or mtb == 870):
+            letter = "I" if vi is not None else "J" if vj is not None else "K"
+            raise LineError(f"{letter} word with no G2 or G3 to use it", (("L", letter, 1),))
+        if vr is not None and not (is_arc or is_cycle or g10):
+            raise LineError("R word with no G code that uses it", (("L", "R", 1),))
+        if vd is not None:
+            raise LineError("D word with no G41 or G42 to use it (cutter radius compensation is not "
+                            "supported)", (("L", "D", 1),))
+        if vh is not None:
+            if vh < 0:
+                raise LineError("Negative H word used", (("L", "H", 1),))
+            if g_tlo not in (430, 432):
+                raise LineError("H word with no G43 or G43.2 to use it", (("L", "H", 1),))
+        if vl is not None:
+            if vl < 0:
+                raise LineError("Negative L word used", (("L", "L", 1),))
+            if not (g10 or is_cycle or m_io == 66):
+                raise LineError("L word with no canned cycle or G10 to use it", (("L", "L", 1),))
+        if ve is not None and m_io not in (66, 67, 68):
+            raise LineError("E word with no M66, M67 or M68 to use it (G-code numbers have no exponent)",
+                            (("L", "E", 1),))
+        turns = 0
+        g_control = groups.get(13)
+        if vp is not None:
+            if vp < 0.0 and not g10:
+                raise LineError("Negative P word used", (("L", "P", 1),))
+            if not (g_mode0 == 40 or g10 or g_control == 640 or is_arc or is_cycle or user_m is not None
+                    or m_io in (62, 63, 64, 65, 66) or m_override in (50, 51, 52, 53)):
+                raise LineError("P word with no G2, G3, G4, G10, G64, canned cycle or M code to use it",
+                                (("L", "P", 1),))
+            if is_arc:
+                p_int = math.floor(vp + 0.5)
+                if abs(p_int - vp) > 0.001:
+                    raise LineError("P value not an integer with G2 or G3", (("L", "P", 1),))
+                if p_int < 1:
+                    raise LineError("P value should be 1 or greater with G2 or G3", (("L", "P", 1),))
+                if p_int > 1_000_000:
+                    raise LineError("P value (number of turns) out of range with G2 or G3", (("L", "P", 1),))
+                turns = int(p_int) - 1
+        if vq is not None and not (g_control == 640 or mtb in (730, 830) or user_m is not None
+                                   or m_io in (66, 67, 68) or mg.get(6) == 61):
+            raise LineError("Q word with no G64, G73 or G83 to use it", (("L", "Q", 1),))
+        vf = v.get("F")
+        if vf is not None and vf < 0.0:
+            raise LineError("Negative F word used", (("L", "F", 1),))
+        vs = v.get("S")
+        if vs is not None:
+            if vs < 0.0:
+                raise LineError("Negative spindle speed used", (("L", "S", 1),))
+            self.warn("S", "spindle speed")
+        vt = v.get("T")
+        if vt is not None:
+            if vt < 0:
+                raise LineError("Negative tool id used", (("L", "T", 1),))
+            self.warn("T", "tool selection")
+
+        # ---- execute, in rs274ngc's order
+        g_feed = groups.get(5)
+        if g_feed is not None:
+            self.inverse_time = g_feed == 930
+            if not self.inverse_time:
+                self.feed_rate = 0.0  # rs274ngc convert_feed_mode: G94 clears the feed rate
+        if vf is not None and not self.inverse_time:
+            self.feed_rate = vf * self.scale
+        if vs is not None:
+            self.speed = vs
+        if vt is not None:
+            self.selected_tool = vt
+        if m_io is not None:
+            self.warn(f"M{m_io}", M_WARN[m_io])
+            if m_io == 66:
+                self.params.values[5399] = 0.0
+        m_tool = mg.get(6)
+        if m_tool is not None:
+            self.warn(f"M{m_tool}", M_WARN[m_tool])
+            if m_tool == 6:
+                if self.selected_tool >= 0:
+                    self._load_tool(self.selected_tool)
+            else:
+                if vq is None:
+                    raise LineError("Q word missing with M61 (the tool number)", (("M", 61),))
+                self._load_tool(_integer(vq, "Q", (("L", "Q", 1),)))
+        m_spindle = mg.get(7)
+        if m_spindle is not None:
+            self.warn(f"M{m_spindle}", M_WARN[m_spindle])
+            if m_spindle == 3:
+                self.spindle = 1
+            elif m_spindle == 4:
+                self.spindle = -1
+            elif m_spindle == 5:
+                self.spindle = 0
+        m_modal = mg.get(10)
+        if m_modal is not None:
+            if m_modal == 70:
+                self.saved_modal = self.modal_state()
+            elif m_modal == 71:
+                self.saved_modal = None
+            elif m_modal == 72:
+                if self.saved_modal is None:
+                    raise LineError("M72: no modal state saved (M70) to restore", (("M", 72),))
+                self.restore_modal(self.saved_modal)
+            else:
+                if not self.flow.frames:
+                    raise LineError("M73 is only valid inside a subroutine", (("M", 73),))
+                self.flow.frames[-1].modal = self.modal_state()
+        c = mg.get(8)
+        if c is not None:
+            self.warn(f"M{c}", M_WARN[c])
+        if m_override is not None:
+            self.warn(f"M{m_override}", M_WARN[m_override])
+        if user_m is not None:
+            self.warn(f"M{user_m}", "user-defined M code, an external program")
+        if g_mode0 == 40:
+            self.dwell(vp)
+        g_plane = groups.get(2)
+        if g_plane is not None:
+            self.normal = 2 if g_plane == 170 else 1 if g_plane == 180 else 0
+        g_units = groups.get(6)
+        if g_units is not None:
+            self.inch = g_units == 200
+            self.scale = MM_PER_INCH if self.inch else 1.0
+        if g_tlo is not None:
+            self._tool_length(g_tlo, v, vh)
+        g_coord = groups.get(12)
+        if g_coord is not None:
+            index = (g_coord - 530) // 10 if g_coord <= 590 else 6 + (g_coord - 590)
+            self.select_origin(index)
+        g_dist = groups.get(3)
+        if g_dist is not None:
+            self.absolute = g_dist == 900
+        g_ijk = groups.get(4)
+        if g_ijk is not None:
+            self.ijk_absolute = g_ijk == 901
+        g_retract = groups.get(10)
+        if g_retract is not None:
+            self.retract_r_plane = g_retract == 990
+        if g_mode0 is not None and g_mode0 not in (40, 530):
+            self._mode0(g_mode0, v, x, y, z, axis_flag)
+
+        # ---- motion
+        if mtb == 0 or mtb == 10:
+            if mtb == 10:
+                if self.inverse_time:
+                    if vf is None:
+                        raise LineError("F word missing with inverse time G1 move", motion_keys)
+                    if vf == 0.0:
+                        raise LineError("Zero F word with inverse time G1 move", (("L", "F", 1),))
+                    self._inverse_f = vf
+                elif self.feed_rate == 0.0:
+                    raise LineError("Cannot do G1 with zero feed rate (no F word since the start or since the "
+                                    "last G94)", motion_keys)
+            self._end_cycle_series()
+            self.motion_mode = mtb
+            if axis_flag:
+                if g_mode0 == 530:
+                    if not self.absolute:
+                        raise LineError("Cannot use G53 incremental", (("G", 530),))
+                    s = self.scale
+                    target = [self.pos[0] if x is None else x * s, self.pos[1] if y is None else y * s,
+                              self.pos[2] if z is None else z * s]
+                else:
+                    target = self._target(x, y, z)
+                self.emit(mtb, target)
+        elif is_arc:
+            check_arc_words(ijk_flag, vr, self.normal, x, y, z, motion_keys)
+            if self.inverse_time:
+                if vf is None:
+                    raise LineError("F word missing with inverse time arc move", motion_keys)
+                if vf == 0.0:
+                    raise LineError("Zero F word with inverse time arc move", (("L", "F", 1),))
+            elif self.feed_rate == 0.0:
+                raise LineError("Cannot make arc with zero feed rate (no F word since the start or since the "
+                                "last G94)", motion_keys)
+            end = self._target(x, y, z)
+            center = arc_center(mtb, self.normal, self.pos, end, (vi, vj, vk) if ijk_flag else (None,) * 3,
+                                vr, self.ijk_absolute, self.scale, self.inch, self.off, motion_keys)
+            self.rec.extend((ARC_CW if mtb == 20 else ARC_CCW, end[0], end[1], end[2],
+                             math.nan if self.inverse_time else self.feed_rate / 60.0, self.line, self.normal))
+            self.arcs.extend((self.nblk, center[0], center[1], center[2], turns))
+            if self.inverse_time:
+                self.extras.extend((self.nblk, 1.0, 60.0 / vf))
+            self.nblk += 1
+            self.pos = end
+            self._end_cycle_series()
+            self.motion_mode = mtb
+        elif is_cycle:
+            run_cycle(self, mtb, v)
+        elif mtb == 800:
+            self._end_cycle_series()
+            self.motion_mode = 800
+
+        if m_stop is not None:
+            if m_stop in (0, 1, 60):
+                if m_stop == 60:
+                    self.warn("M60", M_WARN[60])
+                self.stop()
+            else:
+                raise ProgramEnd
+
+    def _end_cycle_series(self) -> None:
+        self.cycle_il_flag = False
+
+    def _target(self, x, y, z) -> list:
+        """Machine target of axis words (program units) in the current distance mode."""
+        s, off, p = self.scale, self.off, self.pos
+        if self.absolute:
+            return [p[0] if x is None else x * s + off[0], p[1] if y is None else y * s + off[1],
+                    p[2] if z is None else z * s + off[2]]
+        return [p[0] if x is None else p[0] + x * s, p[1] if y is None else p[1] + y * s,
+                p[2] if z is None else p[2] + z * s]
+
+    # ------------------------------------------------------------------ tools
+
+    def _load_tool(self, number: int) -> None:
+        self.current_tool = number
+        offset, diameter = self._tool_entry(number, "M6", (("FIRST",),)) if (
+            number in self.tools_set or (self.tool_table is not None and self.tool_table.get(number))) else (
+            (0.0, 0.0, 0.0), 0.0)
+        values = self.params.values
+        values[5400] = float(number)
+        values[5401], values[5402], values[5403] = offset
+        values[5410] = diameter
+
+    def _tool_length(self, code: int, v: dict, vh) -> None:
+        keys = (("G", code),)
+        if code == 490:
+            self.tool = [0.0, 0.0, 0.0]
+            self.tool_active = False
+        elif code == 430:
+            number = self.current_tool if vh is None else vh
+            offset, _ = self._tool_entry(number, "G43", keys)
+            self.tool = list(offset)
+            self.tool_active = True
+        elif code == 431:
+            s = self.scale
+            self.tool = [(v.get(a) or 0.0) * s for a in "XYZ"]
+            self.tool_active = True
+        else:  # G43.2: add another offset, from a tool or from axis words
+            if vh is not None:
+                offset, _ = self._tool_entry(vh, "G43.2", keys)
+            else:
+                offset = [(v.get(a) or 0.0) * self.scale for a in "XYZ"]
+            self.tool = [t + o for t, o in zip(self.tool, offset)]
+            self.tool_active = True
+        self.update_offsets()
+
+    # ------------------------------------------------------------------ group 0
+
+    def _mode0(self, code: int, v: dict, x, y, z, axis_flag) -> None:
+        s = self.scale
+        values = self.params.values
+        words = (x, y, z)
+        if code == 100:
+            self._g10(v, words)
+        elif code in (280, 300):
+            base = 5161 if code == 280 else 5181
+            home = [values[base + a] for a in range(3)]
+            if axis_flag:
+                middle = self._target(x, y, z)
+                self.emit(0, middle)
+                self.emit(0, [home[a] if words[a] is not None else middle[a] for a in range(3)])
+            else:
+                self.emit(0, home)
+            self._end_cycle_series()
+        elif code in (281, 301):
+            base = 5161 if code == 281 else 5181
+            for a in range(3):
+                values[base + a] = self.pos[a]
+        elif code in (520, 920):
+            if not axis_flag:
+                raise LineError(f"All axes missing with {gname(code)}", (("G", code),))
+            for a in range(3):
+                if words[a] is None:
+                    continue
+                if code == 920:
+                    self.g92[a] = self.pos[a] - self.origin[a] - self.tool[a] - words[a] * s
+                else:
+                    self.g92[a] = words[a] * s
+                values[5211 + a] = self.g92[a]
+            values[5210] = 1.0
+            self.update_offsets()
+        elif code == 921:
+            self.g92 = [0.0, 0.0, 0.0]
+            for a in range(9):
+                values[5211 + a] = 0.0
+            values[5210] = 0.0
+            self.update_offsets()
+        elif code == 922:
+            self.g92 = [0.0, 0.0, 0.0]
+            values[5210] = 0.0
+            self.update_offsets()
+        elif code == 923:
+            self.g92 = [values[5211 + a] for a in range(3)]
+            values[5210] = 1.0
+            self.update_offsets()
+
+    def _g10(self, v: dict, words) -> None:
+        keys = (("G", 100),)
+        l_word = v.get("L")
+        if l_word not in (1, 2, 10, 11, 20):
+            raise LineError("Line with G10 does not have L1, L2, L10, L11 or L20", keys)
+        vp = v.get("P")
+        if vp is None:
+            raise LineError(f"P word missing with G10 L{l_word}", keys)
+        p_int = math.floor(vp + 0.0001)
+        if abs(vp - p_int) > 0.0001:
+            raise LineError(f"P value not an integer with G10 L{l_word}", (("L", "P", 1),))
+        p_int = int(p_int)
+        s = self.scale
+        if l_word in (2, 20):
+            if not 0 <= p_int <= 9:
+                raise LineError(f"P value out of range with G10 L{l_word} (P0 is the active system, P1 to P9 "
+                                "are G54 to G59.3)", (("L", "P", 1),))
+            if v.get("R") not in (None, 0.0):
+                raise LineError("coordinate system rotation (G10 L2 R) is not supported", (("L", "R", 1),))
+            index = self.origin_index if p_int == 0 else p_int
+            base = 5201 + 20 * index
+            for a in range(3):
+                if words[a] is None:
+                    continue
+                if l_word == 2:
+                    value = words[a] * s
+                else:
+                    value = self.pos[a] - self.g92[a] - self.tool[a] - words[a] * s
+                self.params.values[base + a] = value
+            if index == self.origin_index:
+                self.select_origin(index)
+            return
+        if p_int <= 0:
+            raise LineError(f"P value out of range with G10 L{l_word} (a tool number, 1 or more)", (("L", "P", 1),))
+        offset, diameter = (list(self.tools_set[p_int][0]), self.tools_set[p_int][1]) if p_int in self.tools_set \
+            else (list(self.tool_table.get(p_int).offset), self.tool_table.get(p_int).diameter) \
+            if self.tool_table is not None and self.tool_table.get(p_int) is not None else ([0.0, 0.0, 0.0], 0.0)
+        for a in range(3):
+            if words[a] is None:
+                continue
+            if l_word == 1:
+                offset[a] = words[a] * s
+            elif l_word == 10:
+                offset[a] = self.pos[a] - self.origin[a] - self.g92[a] - words[a] * s
+            else:
+                origin9 = self.params.values[5201 + 20 * 9 + a]
+                offset[a] = self.pos[a] - origin9 - words[a] * s
+        if v.get("R") is not None:
+            diameter = 2.0 * v["R"] * s
+        self.tools_set[p_int] = (tuple(offset), diameter)
+
+
+class ProgramEnd(Exception):
+    """M2 or M30: the rest of the program is not read."""
+
+
+def collect(words):
+    """Exact-path words ``(LETTER, value, col)`` -> (values by letter, G codes, M codes, bad letter)."""
+    v = {}
+    gl = ml = bad = None
+    acc = 0.0
+    for letter, value, _ in words:
+        if letter == "G":
+            c = gcode10(value)
+            if gl is None:
+                gl = [c]
+            else:
+                gl.append(c)
+        elif letter == "M":
+            if ml is None:
+                ml = [value]
+            else:
+                ml.append(value)
+        elif letter in WORD_FEATURES:
+            if bad is None:
+                bad = letter
+        else:
+            if letter in v:
+                raise LineError(f"Multiple {letter} words on one line", (("L", letter, 2),))
+            v[letter] = value
+            acc += value * 0.0
+    if acc != 0.0:
+        raise LineError("Number out of range (overflows to infinity)", (("NONFINITE",),))
+    return v, gl, ml, bad
+
+
+_INT_LETTERS = "HDLT"
+_LINE_NUMBER = re.compile(r"[0-9]+(?:\.[0-9]+)?")
+
+
+def collect_plain(words):
+    """Plain-path words ``(letter, text)`` -> as :func:`collect`; ValueError sends the line to the
+    exact reader (text that is not a clean number, an N or O word)."""
+    v = {}
+    gl = ml = bad = None
+    acc = 0.0
+    g_cache, m_cache = G_CACHE, M_CACHE
+    first = True
+    for letter, vs in words:
+        up = letter.upper()
+        if up == "G":
+            c = g_cache.get(vs)
+            if c is None:
+                c = gcode10(float(vs))
+            if gl is None:
+                gl = [c]
+            else:
+                gl.append(c)
+        elif up == "M":
+            c = m_cache.get(vs)
+            if c is None:
+                c = _integer(float(vs), "M", (("L", "M", (len(ml) if ml else 0) + 1),))
+            if ml is None:
+                ml = [c]
+            else:
+                ml.append(c)
+        elif up == "N":
+            if not first:
+                raise LineError(MSG_N_WORD, (("L", "N", 1),))
+            if not _LINE_NUMBER.fullmatch(vs):
+                raise ValueError  # the exact reader reports the number's format
+        elif up == "O":
+            raise ValueError
+        elif up in WORD_FEATURES:
+            float(vs)
+            if bad is None:
+                bad = up
+        else:
+            if up in v:
+                raise LineError(f"Multiple {up} words on one line", (("L", up, 2),))
+            f = float(vs)
+            if up in _INT_LETTERS:
+                f = _integer(f, up, (("L", up, 1),))
+            else:
+                acc += f * 0.0
+            v[up] = f
+        first = False
+    if acc != 0.0:
+        raise LineError("Number out of range (overflows to infinity)", (("NONFINITE",),))
+    return v, gl, ml, bad

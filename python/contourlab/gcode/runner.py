@@ -1,0 +1,234 @@
+"""The line loop: the plain-CAM fast path, the plain-words path and the exact path, and jumps.
+
+Performance: the commonest CAM line (``[N..] [G0|G1] [X..] [Y..] [Z..] [F..]``, plain numbers) is
+matched by one compiled regex and executed right here, on local copies of the few state
+variables it touches (position, feed, motion mode, and the per-axis offset sum), whenever
+nothing about it is unusual; otherwise the line takes the general path, which redoes it from
+scratch with the interpreter's full state (the locals are written back first and read again
+after). There, lines of plain words are tokenised by one ``findall``; anything else (comments
+that carry a message, ``#``, ``[``, O-words, ``/``, ``%``, odd characters) goes through the exact
+reader. A jump (O-word control flow) restarts the loop at another line, possibly of another file.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from ..program import LINE, RAPID
+from .interpreter import ProgramEnd, collect_plain, gcode10
+from .owords import Source
+from .problems import LexError, LineError
+from .reader import PLAIN_LINE, PLAIN_WORD, SIMPLE_COMMENT, read_block
+
+# Possessive quantifiers: a line has at most one way to match, so no backtracking is ever worth
+# trying. Values are only number-ish here; float() decides (and a failure sends the line to the
+# general path).
+_FAST_LINE = re.compile(
+    r"[ \t]*+(?:[Nn][0-9]++[ \t]*+)?+(?:[Gg]0?([01])[ \t]*+)?+(?:[Xx][ \t]*+([-+.0-9]++)[ \t]*+)?+"
+    r"(?:[Yy][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Zz][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Ff][ \t]*+([-+.0-9]++)[ \t]*+)?+"
+    r"\r?+")
+_MESSAGE_COMMENT = re.compile(r"\([ \t]*(?:msg|print|debug|log)", re.IGNORECASE)
+TRAILING_SPACE = " \t\r\n\v\f"  # C isspace, what LinuxCNC strips from a line's end
+
+
+class LinePlace(Exception):
+    """An error with the source and line it happened on (column still to find)."""
+
+    def __init__(self, exc, source, lineno, s):
+        super().__init__(str(exc))
+        self.exc = exc
+        self.source = source
+        self.lineno = lineno
+        self.s = s
+
+
+def run(ip, main: Source, first: int, percent: bool) -> None:
+    """Run the program from line ``first`` of ``main`` until its end, M2/M30 or a closing ``%``.
+
+    Raises
+    ------
+    LinePlace
+        Wrapping the LineError or LexError, with where it happened.
+    """
+    source, start = main, first
+    ip.set_source(source, ip.nblk)
+    fast_line = _FAST_LINE.fullmatch
+    inf = math.inf
+    nan = math.nan
+    plain_line = PLAIN_LINE.fullmatch
+    strip_comments = SIMPLE_COMMENT.sub
+    findall = PLAIN_WORD.findall
+    message_comment = _MESSAGE_COMMENT.search
+    rec = ip.rec
+    while True:
+        lines = source.lines
+        n = len(lines)
+        jump = None
+        cx, cy, cz = ip.pos
+        feed_rate = ip.feed_rate
+        motion_mode = ip.motion_mode
+        scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time, ip.normal
+        ox, oy, oz = ip.off
+        nblk = ip.nblk
+        lineno = start
+        s = ""
+        try:
+            for lineno in range(start, n):
+                s = lines[lineno]
+                fm = fast_line(s)
+                if fm is not None and not inverse_time:
+                    # The optimistic path: anything that would need a check to fail, or a mode
+                    # this path does not model, falls through to the general path below, which
+                    # redoes the line from scratch (nothing has been changed yet).
+                    gs, xs, ys, zs, fs = fm.groups()
+                    try:
+                        fr = feed_rate if fs is None else float(fs) * scale
+                        if absolute:
+                            nx = cx if xs is None else float(xs) * scale + ox
+                            ny = cy if ys is None else float(ys) * scale + oy
+                            nz = cz if zs is None else float(zs) * scale + oz
+                        else:
+                            nx = cx if xs is None else cx + float(xs) * scale
+                            ny = cy if ys is None else cy + float(ys) * scale
+                            nz = cz if zs is None else cz + float(zs) * scale
+                    except ValueError:
+                        fr = -1.0  # not a plain number: the general path reports or reads it
+                    if gs is not None:
+                        mtb = 0 if gs == "0" else 10
+                    elif xs is None and ys is None and zs is None:
+                        mtb = -1
+                    else:
+                        mtb = motion_mode
+                    if (0.0 <= fr < inf and (mtb == 0 or (mtb == 10 and fr != 0.0) or mtb == -1)
+                            and -inf < nx + ny + nz < inf and motion_mode < 700):
+                        feed_rate = fr
+                        if mtb != -1:
+                            motion_mode = mtb
+                            if xs is not None or ys is not None or zs is not None:
+                                cx, cy, cz = nx, ny, nz
+                                if mtb == 0:
+                                    rec.extend((RAPID, cx, cy, cz, nan, lineno, normal))
+                                else:
+                                    rec.extend((LINE, cx, cy, cz, fr / 60.0, lineno, normal))
+                                nblk += 1
+                        continue
+                s = s.rstrip(TRAILING_SPACE)
+                if not s:
+                    continue
+                # ---- the general path: hand the state to the interpreter
+                ip.pos = [cx, cy, cz]
+                ip.feed_rate = feed_rate
+                ip.motion_mode = motion_mode
+                ip.nblk = nblk
+                plain = s
+                if "(" in s or ";" in s:
+                    if message_comment(s) is not None:
+                        plain = "\x00"  # a message to show: the exact reader keeps comments
+                    else:
+                        plain = strip_comments("\x01", s)
+                        if "(" in plain or ")" in plain:
+                            plain = "\x00"  # nested, unclosed or stray: the exact reader reports it
+                        elif plain.lstrip(" \t")[:1] == "\x01" and plain.lstrip(" \t\x01")[:1] in ("N", "n"):
+                            plain = "\x00"  # an N after a comment is not at the line start
+                result = None
+                if "\x01" not in s and plain_line(plain) is not None:
+                    words = findall(plain)
+                    if words:
+                        try:
+                            v, gl, ml, bad = collect_plain(words)
+                        except ValueError:
+                            result = ip.run_exact(s, lineno)
+                        else:
+                            ip.line = lineno
+                            ip.last_words = None
+                            ip.execute(v, gl, ml, bad)
+                else:
+                    result = ip.run_exact(s, lineno)
+                cx, cy, cz = ip.pos
+                feed_rate = ip.feed_rate
+                motion_mode = ip.motion_mode
+                scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time, ip.normal
+                ox, oy, oz = ip.off
+                nblk = ip.nblk
+                if result is None or result == "skip":
+                    continue
+                if result == "percent":
+                    if source is not main:
+                        continue  # a subroutine file's own delimiters
+                    if percent:
+                        raise ProgramEnd
+                    raise LexError("'%' ends a program only if the file starts with a '%' line", s.index("%") + 1)
+                jump = result
+                break
+            else:
+                ip.pos = [cx, cy, cz]
+                ip.feed_rate = feed_rate
+                ip.motion_mode = motion_mode
+                ip.nblk = nblk
+                ip.flow.end_of_source(source)
+                if source is not main:
+                    raise LineError(f"{source.name} ended without returning to the calling program")
+                return
+        except ProgramEnd:
+            return  # raised only right after a general line: the interpreter's state is current
+        except (LineError, LexError) as exc:
+            raise LinePlace(exc, source, lineno, s) from None
+        source, start = jump
+        ip.set_source(source, ip.nblk)
+
+
+def column_of(keys, words, s: str, block_delete: bool) -> int:
+    """1-based column of the first word matching one of ``keys`` (1 if none).
+
+    ``words`` are the exact reader's ``(LETTER, value, col)`` of the line, or None to read the
+    line again (a plain line: nothing to evaluate).
+    """
+    if words is None:
+        try:
+            words = read_block(s, block_delete, None).words
+        except LexError as exc:
+            return exc.column
+    if not words:
+        return 1
+    for key in keys:
+        kind = key[0]
+        if kind == "FIRST":
+            return words[0][2]
+        if kind == "AXIS":
+            for letter, _, col in words:
+                if letter in "XYZABCUVW":
+                    return col
+            continue
+        if kind == "NONFINITE":
+            for letter, v, col in words:
+                if isinstance(v, float) and not math.isfinite(v):
+                    return col
+            continue
+        if kind == "GVAL":
+            for letter, v, col in words:
+                if letter == "G":
+                    try:
+                        gcode10(v)
+                    except LineError:
+                        return col
+            continue
+        want = key[2] if len(key) > 2 else 1
+        seen = 0
+        for letter, v, col in words:
+            if kind == "L":
+                hit = letter == key[1]
+            elif letter != kind:
+                hit = False
+            elif kind == "G":
+                try:
+                    hit = gcode10(v) == key[1]
+                except LineError:
+                    hit = False
+            else:
+                hit = v == key[1]
+            if hit:
+                seen += 1
+                if seen == want:
+                    return col
+    return 1
