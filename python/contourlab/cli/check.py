@@ -18,6 +18,7 @@ from ..machine import Machine
 from ..output import write_json
 from ..program import ARC_CCW, ARC_CW, LINE, RAPID, Program
 from .common import add_machine_options, parse_start
+from .program_options import add_program_options, program_kwargs
 
 _STEP = math.pi / 8  # largest angle between two samples of an arc, rad
 _CHUNK = 1 << 18  # arc samples evaluated per call into the core
@@ -36,9 +37,10 @@ def register(sub) -> None:
     )
     p.add_argument("program", metavar="PROGRAM", help="G-code file (RS274/NGC, LinuxCNC dialect)")
     add_machine_options(p)
+    add_program_options(p)
     p.add_argument("--json", metavar="FILE",
                    help="also write blocks, feed_length_mm, rapid_length_mm, end_mm, bbox_mm, "
-                   "cycle_time_s and warnings as JSON")
+                   "cycle_time_s, warnings, messages and the offsets active at the end as JSON")
     p.set_defaults(func=main)
 
 
@@ -46,7 +48,7 @@ def main(args) -> int:
     from ..planner import plan  # imported here so that `check --help` works without it
 
     machine = Machine.load(args.machine)
-    program = parse_file(args.program, start=parse_start(getattr(args, "start", None)))
+    program = parse_file(args.program, start=parse_start(getattr(args, "start", None)), **program_kwargs(args))
     planned = plan(program, machine)
     summary = summarize(program, planned.path, planned.cycle_time_s, planned.warnings)
     summary = {"program": str(args.program), "machine": machine.name, **summary}
@@ -75,7 +77,9 @@ def summarize(program: Program, path, cycle_time_s: float, warnings) -> dict:
     dict
         ``blocks``, ``feed_length_mm``, ``rapid_length_mm``, ``end_mm`` (position after the
         last block, mm), ``bbox_mm`` (``[[min x, y, z], [max x, y, z]]``, mm),
-        ``cycle_time_s`` and ``warnings``.
+        ``cycle_time_s``, ``warnings``, ``messages`` (what ``(MSG,...)``, ``(PRINT,...)`` and
+        ``(DEBUG,...)`` showed: ``{kind, file, line, text}``) and ``offsets`` (the coordinate
+        system, work, G92 and tool length offsets in effect after the last block, mm).
     """
     lengths = np.asarray(path.lengths, dtype=np.float64)
     motion = program.motion
@@ -89,6 +93,8 @@ def summarize(program: Program, path, cycle_time_s: float, warnings) -> dict:
         "bbox_mm": [[float(v) for v in lo], [float(v) for v in hi]],
         "cycle_time_s": float(cycle_time_s),
         "warnings": list(warnings),
+        "messages": [{"kind": k, "file": f, "line": n, "text": t} for k, f, n, t in program.messages],
+        "offsets": dict(program.offsets),
     }
 
 
@@ -106,6 +112,17 @@ def print_summary(summary: dict, stream) -> None:
     machine = summary.get("machine")
     on = f"  on {machine}" if machine else ""
     print(f"cycle    {summary['cycle_time_s']:.3f} s{on}", file=stream)
+    offsets = summary.get("offsets") or {}
+    if offsets and (any(any(offsets.get(k, [0.0])) for k in ("work_offset_mm", "g92_offset_mm",
+                                                                   "tool_length_offset_mm"))
+                    or offsets.get("coordinate_system", "G54") != "G54"):
+        def xyz(v):
+            return " ".join(f"{a} {c:.4f}" for a, c in zip("XYZ", v))
+
+        print(f"offsets  {offsets['coordinate_system']} {xyz(offsets['work_offset_mm'])}  G92 "
+              f"{xyz(offsets['g92_offset_mm'])}  tool {xyz(offsets['tool_length_offset_mm'])} mm", file=stream)
+    for m in summary.get("messages", []):
+        print(f"{m['file'] or '<string>'}:{m['line']}: {m['kind']}: {m['text']}", file=stream)
     for w in summary["warnings"]:
         print(f"warning: {w}", file=stream)
 

@@ -207,7 +207,7 @@ class Interpreter:
                     body = self._substitute(body)
                 if kind in ("msg", "print", "debug"):
                     self.messages.append((kind, self.source.name if self.source else self.filename, self.line,
-                                          body.strip() if kind == "msg" else body))
+                                          body.strip()))
                 return
 
     def _substitute(self, body: str) -> str:

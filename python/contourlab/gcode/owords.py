@@ -62,8 +62,10 @@ class Source:
         lines, cmds = entry
         if before:
             k = bisect.bisect_left(lines, after) - 1
-            if k >= 0 and cmds[k] in commands:
-                return lines[k], cmds[k]
+            while k >= 0:
+                if cmds[k] in commands:
+                    return lines[k], cmds[k]
+                k -= 1
             return None
         k = bisect.bisect_right(lines, after)
         while k < len(lines):
@@ -184,17 +186,17 @@ class Flow:
             self.subs[name] = (source, line, end[0])
             return source, end[0] + 1
         if cmd in ("endsub", "return"):
-            if not self.frames or self.frames[-1].name != name:
-                if not self.frames:
-                    raise LineError(f"o<{name}> {cmd} outside a subroutine (Not in subroutine definition)")
-                raise LineError(f"o<{name}> {cmd} inside o<{self.frames[-1].name}>: names do not match")
+            # LinuxCNC returns from the running subroutine whatever the O-word's name
+            # (``o<test> return`` inside an ``o<test> if`` is common).
+            if not self.frames:
+                raise LineError(f"o<{name}> {cmd} outside a subroutine (Not in subroutine definition)")
             return self._return(ow.args[0] if ow.args else None)
         if cmd == "call":
             return self._call(source, line, name, ow.args)
         if cmd == "do":
             return None
         if cmd == "while":
-            prev = source.previous(name, line)
+            prev = source.find(name, line, ("do", "while", "endwhile"), before=True)
             if prev is not None and prev[1] == "do":
                 if ow.args and ow.args[0] != 0.0:
                     self._loop_back(name)

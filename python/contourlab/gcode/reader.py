@@ -137,10 +137,14 @@ def _read_oword(vr: ValueReader, p: int) -> OWord:
             r += 1
         if r == q:
             if q < n and t[q] in "#[":
-                raise LexError("computed O-word numbers (o#1, o[...]) are not supported", col)
-            raise LexError("O word needs a number or a <name>", col)
-        name = str(int(t[q:r]))
-        q = r
+                # A computed O-word number, as LinuxCNC allows: o[100+#1] call
+                v, q = vr.real_value(q, "O", col)
+                name = str(check_integer(v, "O", col))
+            else:
+                raise LexError("O word needs a number or a <name>", col)
+        else:
+            name = str(int(t[q:r]))
+            q = r
     r = q
     while r < n and "a" <= t[r] <= "z":
         r += 1
