@@ -1,0 +1,29 @@
+"""Options that say how to read a program: --subroutine-path and --tool-table.
+
+Used by ``check``; ``run`` and ``compare`` get them through :func:`add_program_options` and
+:func:`program_kwargs` too once their pipeline passes them on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+def add_program_options(parser: argparse.ArgumentParser) -> None:
+    """--subroutine-path DIRS and --tool-table FILE."""
+    g = parser.add_argument_group("program reading")
+    g.add_argument("--subroutine-path", metavar="DIR[:DIR...]", default=None,
+                   help="directories searched, in order, for <name>.ngc when the program calls a subroutine "
+                   "it does not define (LinuxCNC's SUBROUTINE_PATH); the program's own directory is searched "
+                   "last")
+    g.add_argument("--tool-table", metavar="FILE.tbl", default=None,
+                   help="LinuxCNC tool table for G43 tool length offsets (values in mm); without one, "
+                   "tool lengths are 0")
+
+
+def program_kwargs(args) -> dict:
+    """Keyword arguments for :func:`contourlab.gcode.parse_file` from the options above."""
+    path = getattr(args, "subroutine_path", None)
+    dirs = [d for d in path.split(os.pathsep) if d] if path else []
+    return {"subroutine_path": dirs, "tool_table": getattr(args, "tool_table", None)}
