@@ -237,3 +237,37 @@ def test_mutated_programs_same_outcome_through_the_exact_lexer(text):
         for name in ("motion", "start", "end", "center", "normal_axis", "turns", "feed", "block_time", "dwell",
                      "line"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+_LANGUAGE_LINES = [
+    "#1 = [#1 + 1]", "#<a> = 2", "#<_g> = [#<_g> + 1]", "G1 X[#1 * 2] Y#<a> F100", "G0 X[SIN[#1] * 10]",
+    "o1 while [#1 LT 5]", "o1 endwhile", "o2 if [#1 EQ 2]", "o2 elseif [#1 GT 3]", "o2 else", "o2 endif",
+    "o3 sub", "o3 endsub [#1]", "o3 call [1] [2]", "o3 return", "o4 repeat [3]", "o4 endrepeat", "o5 do",
+    "o5 while [#2 LT 3]", "o1 break", "o1 continue", "G10 L2 P2 X1", "G55", "G92 X0", "G92.1", "G43 H1",
+    "G49", "G81 X1 Y1 Z-1 R1 F10", "G83 X2 Z-3 R1 Q0.5", "G80", "G28", "G53 G0 X0", "M70", "M72",
+    "(print, #1 #<a>)", "(debug, x=#<_x>)", "#2 = [#2 + 1]", "G0 X[1/#3]", "#5220 = 2", "G43.1 Z#1",
+]
+
+
+@settings(max_examples=400, deadline=3000, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(_LANGUAGE_LINES), max_size=30),
+       st.lists(st.tuples(st.integers(0, 29), st.text(alphabet=_ALPHABET + "<>=*", min_size=1, max_size=3)),
+                max_size=3))
+def test_language_soup_gives_gcode_errors_or_valid_programs(lines, edits):
+    # loops and subroutines in any order and nesting, with junk inserted: only GCodeErrors on
+    # real lines, never a hang (the iteration limit) or another exception
+    for at, junk in edits:
+        if at < len(lines):
+            lines[at] = lines[at][: len(junk)] + junk + lines[at][len(junk):]
+    text = "\n".join(lines) + "\n"
+    t0 = time.perf_counter()
+    try:
+        program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
+    except GCodeError as exc:
+        assert 1 <= exc.line <= text.count("\n") + 1, str(exc)
+        assert exc.column >= 1, str(exc)
+        assert exc.file == "fuzz.nc"
+    else:
+        assert np.isfinite(program.end).all()
+        build_path(program)
+    assert time.perf_counter() - t0 < 5.0
