@@ -418,7 +418,7 @@ def test_unsupported_features_are_named(text, col, feature):
 
 
 @pytest.mark.parametrize("text, col, message", [
-    ("G1 @1 ^90 F1", 4, "polar coordinates"),
+    ("G1 X1 @1 F1", 4, "Cannot use polar coordinates (@, ^) with X or Y words"),
     ("G0 X1 (unclosed", 7, "Unclosed comment found"),
     ("G0 X1 (a (b) c)", 10, "Nested comment found"),
     ("G0 X1 !", 7, "Bad character '!' used"),

@@ -415,7 +415,7 @@ def test_m73_restores_on_return():
 
 @pytest.mark.parametrize("text, feature", [
     ("G1 X1 A90 F10", "rotary axis A"), ("G0 W1", "axis W"), ("G41 D1", "cutter radius compensation (G41)"),
-    ("G42.1 D1", "dynamic cutter radius compensation (G42.1)"), ("G0 X1 @1 ^2", "polar coordinates"),
+    ("G42.1 D1", "dynamic cutter radius compensation (G42.1)"),
 ])
 def test_still_refused(text, feature):
     assert error(text).message.startswith(feature)
@@ -424,3 +424,14 @@ def test_still_refused(text, feature):
 def test_dwell_block_and_stop_kinds_come_out_of_cycles():
     p = parse_gcode("S1 M3\nG0 Z5\nG88 X1 Z-1 R1 P2 F60\n")
     assert p.motion.tolist() == [RAPID, RAPID, RAPID, LINE, DWELL, STOP, RAPID]
+
+
+def test_polar_coordinates_and_a_bolt_circle(tmp_path):
+    s3 = math.sqrt(3.0)
+    same_path(tmp_path, "G0 X10 Y0\nG0 ^90\nG0 @5\nG91 G0 ^90\nG0 @1 ^-90\nG90 G1 @2 ^30 F60\n",
+              f"G0 X10 Y0\nG0 X0 Y10\nG0 X0 Y5\nG0 X-5 Y0\nG0 X0 Y6\nG1 X{s3} Y1 F60\n")
+    # six holes 60 degrees apart on a circle of radius 10, G91 repeats of a polar increment
+    holes = "".join(f"G0 X{10 * math.cos(math.radians(a)):.12f} Y{10 * math.sin(math.radians(a)):.12f}\nG1 Z-2\nG0 Z1\n"
+                    for a in range(60, 361, 60))
+    same_path(tmp_path, "G0 X10 Y0 Z1\nG91 G99 G81 R0 Z-3 ^60 L6 F60\nG90 G80\n",
+              "G0 X10 Y0 Z1\nF60\n" + holes)

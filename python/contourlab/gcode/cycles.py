@@ -14,6 +14,8 @@ back out at the feed rate (no spindle synchronisation is simulated).
 
 from __future__ import annotations
 
+import math
+
 from .codes import PECK_CLEARANCE_MM, gname
 from .problems import LineError
 
@@ -66,15 +68,21 @@ def run_cycle(ip, motion: int, v: dict) -> None:
         old_cc = ip.cycle_il = current_cc
         ip.cycle_il_flag = True
     a_word, b_word = v.get(_AXIS[a_ax]), v.get(_AXIS[b_ax])
+    radius_inc = theta_inc = 0.0
     if ip.absolute:
         a_inc = b_inc = 0.0
         r = r_word
         cc = c_number
-        aa = current[a_ax] if a_word is None else a_word
-        bb = current[b_ax] if b_word is None else b_word
+        if "@" in v or "^" in v:
+            aa, bb = ip._polar(v.get("@"), v.get("^"))
+        else:
+            aa = current[a_ax] if a_word is None else a_word
+            bb = current[b_ax] if b_word is None else b_word
     else:
         a_inc = 0.0 if a_word is None else a_word
         b_inc = 0.0 if b_word is None else b_word
+        radius_inc = v.get("@") or 0.0
+        theta_inc = math.radians(v.get("^") or 0.0)
         r = r_word + old_cc
         cc = r + c_number
         aa, bb = current[a_ax], current[b_ax]
@@ -141,6 +149,12 @@ def run_cycle(ip, motion: int, v: dict) -> None:
     for repeat in range(repeats, 0, -1):
         aa += a_inc
         bb += b_inc
+        if radius_inc or theta_inc:
+            if aa == 0.0 and bb == 0.0:
+                raise LineError("Incremental motion with polar coordinates is indeterminate when at the origin",
+                                keys)
+            rad, theta = math.hypot(aa, bb) + radius_inc, math.atan2(bb, aa) + theta_inc
+            aa, bb = rad * math.cos(theta), rad * math.sin(theta)
         if repeat == repeats and current_cc > r:
             traverse(aa, bb, current_cc)
             traverse(aa, bb, r)

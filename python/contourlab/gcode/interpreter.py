@@ -394,6 +394,7 @@ class Interpreter:
     def execute(self, v: dict, gl, ml, bad_word) -> None:
         """Run one block of collected words (program units) in LinuxCNC's order."""
         x, y, z = v.get("X"), v.get("Y"), v.get("Z")
+        polar = "@" in v or "^" in v
         # ---- G codes into modal groups
         groups = {}
         if gl is not None:
@@ -451,7 +452,12 @@ class Interpreter:
         m_override = mg.get(9)
 
         # ---- which code the axis words belong to (rs274ngc enhance_block)
-        axis_flag = x is not None or y is not None or z is not None
+        axis_flag = x is not None or y is not None or z is not None or polar
+        if polar:
+            if x is not None or y is not None:
+                raise LineError("Cannot use polar coordinates (@, ^) with X or Y words", (("AXIS",),))
+            if self.normal != 2:
+                raise LineError("polar coordinates (@, ^) need the XY plane (G17)", (("AXIS",),))
         vi, vj, vk = v.get("I"), v.get("J"), v.get("K")
         ijk_flag = vi is not None or vj is not None or vk is not None
         axis_user = g_mode0 if g_mode0 in G_AXIS_USERS else (431 if g_tlo in (431, 432) and axis_flag else None)
@@ -473,6 +479,10 @@ class Interpreter:
             mtb = -1
         is_arc = mtb == 20 or mtb == 30
         is_cycle = mtb in CYCLES
+        if polar and not (mtb in (0, 10) or is_cycle):
+            raise LineError("polar coordinates (@, ^) are only supported with G0, G1 and canned cycles",
+                            (("AXIS",),))
+
         if g_mode0 == 530 and mtb not in (0, 10):
             raise LineError("Must use G0 or G1 with G53", (("G", 530),))
         motion_keys = (("G", mtb), ("AXIS",), ("FIRST",))
@@ -638,6 +648,10 @@ class Interpreter:
                                     "last G94)", motion_keys)
             self._end_cycle_series()
             self.motion_mode = mtb
+            if polar:
+                x, y = self._polar(v.get("@"), v.get("^"))
+                if not self.absolute:  # _target adds increments: give it the one that lands there
+                    x, y = x - self.program_position(0), y - self.program_position(1)
             if axis_flag:
                 if g_mode0 == 530:
                     if not self.absolute:
@@ -683,6 +697,19 @@ class Interpreter:
                 self.stop()
             else:
                 raise ProgramEnd
+
+    def _polar(self, radius, angle):
+        """X, Y (program units) of ``@radius ^angle`` about the program origin (LinuxCNC
+        ``find_ends``): a missing word keeps the current radius or angle; in G91 both add."""
+        px, py = self.program_position(0), self.program_position(1)
+        r0, t0 = math.hypot(px, py), math.atan2(py, px)
+        if self.absolute:
+            r = r0 if radius is None else radius
+            t = t0 if angle is None else math.radians(angle)
+        else:
+            r = r0 + (radius or 0.0)
+            t = t0 + math.radians(angle or 0.0)
+        return r * math.cos(t), r * math.sin(t)
 
     def _end_cycle_series(self) -> None:
         self.cycle_il_flag = False
@@ -859,6 +886,8 @@ def collect(words):
                 bad = letter
         else:
             if letter in v:
+                if letter in "@^":
+                    raise LineError(f"Multiple {letter} words on one line", (("L", letter, 2),))
                 raise LineError(f"Multiple {letter} words on one line", (("L", letter, 2),))
             v[letter] = value
             acc += value * 0.0

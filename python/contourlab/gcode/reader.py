@@ -108,7 +108,9 @@ def read_block(s: str, block_delete: bool, params) -> Block:
         if c == "[":
             raise LexError("An expression must be the value of a word (like X[1+2])", col)
         if c == "@" or c == "^":
-            raise LexError("polar coordinates (@ and ^ words) are not supported", col)
+            value, p = vr.real_value(p + 1, c, col)
+            words.append((c, value, col))
+            continue
         if c == "$":
             raise LexError("spindle selection ($ word) is not supported", col)
         if c == "%":
