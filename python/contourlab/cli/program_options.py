@@ -11,7 +11,9 @@ import os
 
 
 def add_program_options(parser: argparse.ArgumentParser) -> None:
-    """--subroutine-path DIRS and --tool-table FILE."""
+    """--subroutine-path DIRS and --tool-table FILE (once, however often it is called)."""
+    if any(a.dest == "subroutine_path" for a in parser._actions):
+        return
     g = parser.add_argument_group("program reading")
     g.add_argument("--subroutine-path", metavar="DIR[:DIR...]", default=None,
                    help="directories searched, in order, for <name>.ngc when the program calls a subroutine "
