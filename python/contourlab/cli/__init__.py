@@ -12,7 +12,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ("run", "compare", "check", "paper", "bench")
+COMMANDS = ("run", "compare", "check", "paper", "bench", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

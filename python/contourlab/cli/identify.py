@@ -1,0 +1,212 @@
+"""``contourlab identify DATA.csv``: fit an axis's velocity loop to a measured response.
+
+Prints the identified parameters with their uncertainty, the design model and the fit, and
+optionally writes them as JSON, as a machine file and as a figure (see
+:mod:`contourlab.identify`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from ..errors import OptionError
+
+_DESCRIPTION = """\
+Identify an axis's closed velocity loop from a measured response to a velocity command
+(a step, a chirp or a PRBS; the record should start with the axis at rest or at steady
+speed), as the paper's section 4.1 did for its drives. The second-order model
+kv wn^2/(s^2 + 2 zeta wn s + wn^2) (or kv/(tau s + 1) with --order 1), optionally with a dead
+time, is fitted by output-error least squares: simulated on the data's own command, held
+between samples, at the data's own sample times. Also fitted: the first-order design model
+(tau, kv) the controller uses, with the same gain and low-frequency lag. Prints each parameter
+with its standard deviation, the NRMSE of the fit, and warnings for parameters the data
+cannot determine.
+
+DATA.csv has a header line and one sample a line: time_s (s), command_v (V), and
+position_mm (mm) and/or velocity_mm_s (mm/s). Commas, semicolons, tabs or blanks separate
+the cells; lines starting with # are skipped."""
+
+_EPILOG = """\
+examples:
+  contourlab identify y-step.csv --toml my-mill.toml
+  contourlab identify y-chirp.csv --delay --axis Y --base my-mill.toml --toml my-mill-y.toml
+  contourlab identify scope.csv --columns "time=Time [ms]/1000,command=Vcmd,position=Pos [um]/1000"
+  contourlab identify hal.txt --columns time=1*0.0001,command=2,position=3   (halsampler -t)
+
+A malformed file gives one line, FILE:LINE:COL: what is wrong, and exit status 2."""
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="fit an axis's velocity loop (kv, wn, zeta, delay) to a measured step, chirp or PRBS response",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("data", metavar="DATA.csv", help="measured response: time, command and position and/or velocity")
+    p.add_argument("--order", type=int, choices=(1, 2), default=2,
+                   help="2: kv wn^2/(s^2 + 2 zeta wn s + wn^2) (default); 1: kv/(tau s + 1)")
+    p.add_argument("--delay", action="store_true", help="also fit a dead time on the command, s")
+    p.add_argument("--columns", metavar="KEY=NAME[*F],...", default=None,
+                   help="where the signals are and how to scale them to s, V, mm, mm/s: keys time, command, "
+                   "position, velocity; NAME a header name or a 1-based column number; *FACTOR or /DIVISOR "
+                   "(e.g. position=Pos_um/1000)")
+    target = p.add_argument_group("machine file (--toml)")
+    which = target.add_mutually_exclusive_group()
+    which.add_argument("--axes", metavar="LETTERS", default=None,
+                       help="write a complete machine whose axes (e.g. XYZ, the default) all carry the identified "
+                       "model, every other field from mill-xyz")
+    which.add_argument("--axis", metavar="LETTER", default=None,
+                       help="replace only this axis's plant and design model in the --base machine")
+    target.add_argument("--base", metavar="NAME|FILE.toml", default=None,
+                        help="the machine --axis changes (preset or file; default: mill-xyz)")
+    out = p.add_argument_group("outputs")
+    out.add_argument("--json", metavar="FILE", help="write kv, wn, zeta, tau, delay_s, nrmse, uncertainty, ... as JSON")
+    out.add_argument("--toml", metavar="FILE", help="write a machine file that contourlab run --machine FILE loads")
+    out.add_argument("--plot", metavar="FILE.png", help="draw the measured and fitted responses and the residuals")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from ..identify import identify, read_csv
+    from ..identify.fit import IdentificationError
+    from ..identify.machine_file import DEFAULT_BASE, machine_toml, machine_with_axes, machine_with_axis_replaced, parse_axis_letters
+    from ..identify.measurement import parse_column_map
+    from ..machine import Machine
+    from ..output import write_atomic, write_json
+
+    columns = parse_column_map(args.columns)
+    if (args.axes or args.axis or args.base) and not args.toml:
+        raise OptionError("--axes, --axis and --base choose what --toml writes; add --toml FILE")
+    if args.base and not args.axis:
+        raise OptionError("--base goes with --axis LETTER (the axis to replace)")
+    letters = parse_axis_letters(args.axes) if args.axes else None
+    if args.axis is not None:
+        axis_letter = parse_axis_letters(args.axis)
+        if len(axis_letter) != 1:
+            raise OptionError(f"--axis {args.axis}: give one axis letter")
+    base = Machine.load(args.base or DEFAULT_BASE) if args.toml else None
+    inputs = [args.data] + ([args.base] if args.base and Path(args.base).is_file() else [])
+    _check_outputs(args, inputs)
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        raise IdentificationError("contourlab identify needs scipy: pip install 'scipy>=1.10'") from None
+
+    measurement = read_csv(args.data, columns)
+    ident = identify(measurement, order=args.order, delay=args.delay)
+    _print(ident, sys.stdout)
+
+    if args.json:
+        write_json(args.json, ident.to_dict())
+    if args.toml:
+        source = Path(args.data).name
+        what = f"{'second' if ident.loop.order == 2 else 'first'}-order velocity loop identified from {source}"
+        if args.axis:
+            machine = machine_with_axis_replaced(ident, args.axis, base)
+            header = f"{base.name} with axis {args.axis.upper()}'s {what}"
+        else:
+            letters = letters or "XYZ"
+            machine = machine_with_axes(ident, letters, base, description=f"axes {letters}: {what}")
+            header = f"Axes {letters}: {what}; other fields from {DEFAULT_BASE}"
+        notes = [f"Written by contourlab identify: {header}.",
+                 f"NRMSE {100 * ident.primary_nrmse:.3g} %; design_tau = {_design_rule(ident)}."]
+        if ident.loop.delay_s > 0:
+            notes.append(f"The identified delay ({ident.loop.delay_s:.4g} s) is not part of the simulated plant; "
+                         "it is in design_tau only.")
+        if ident.loop.order == 1:
+            notes.append("plant_order = 1: wn and zeta are unused (kept from the base machine).")
+        text = machine_toml(machine, "\n".join(notes))
+        # Prove the file loads before writing it, so --toml never leaves a file `run` refuses.
+        Machine.from_toml_text(text, name=Path(args.toml).stem, source=args.toml)
+
+        def write(tmp):
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(text)
+
+        write_atomic(args.toml, write)
+        print(f"wrote    {args.toml} (axes {machine.axis_names})", file=sys.stdout)
+        if ident.loop.delay_s > 0:
+            print(f"warning: the machine model has no dead time: {args.toml} carries the delay in design_tau only",
+                  file=sys.stdout)
+    if args.plot:
+        from ..identify.plot import plot_identification
+
+        plot_identification(args.plot, ident)
+    return 0
+
+
+def _design_rule(ident) -> str:
+    return "2 zeta / wn + delay" if ident.loop.order == 2 else "tau + delay"
+
+
+def _check_outputs(args, inputs) -> None:
+    """Refuse outputs that would overwrite an input or each other, or cannot be created."""
+    seen = {}
+    for opt in ("json", "toml", "plot"):
+        value = getattr(args, opt)
+        if not value:
+            continue
+        p = Path(value)
+        for src in inputs:
+            if _same_file(p, Path(src)):
+                raise OptionError(f"--{opt} {value}: that is the input file {src}; choose another name")
+        for other, q in seen.items():
+            if _same_file(p, q):
+                raise OptionError(f"--{opt} {value}: --{other} writes the same file")
+        seen[opt] = p
+        parent = p.parent if str(p.parent) else Path(".")
+        if p.is_dir():
+            raise OptionError(f"--{opt} {value}: is a directory")
+        if not parent.is_dir():
+            raise OptionError(f"--{opt} {value}: directory {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise OptionError(f"--{opt} {value}: directory {str(parent)!r} is not writable")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return a.resolve() == b.resolve()
+
+
+def _print(ident, stream) -> None:
+    """The human-readable summary."""
+    m = ident.measurement
+    loop = ident.loop
+    est = ident.estimates
+    fs = 1.0 / m.sample_period_s
+    print(f"data     {m.source}: {m.samples} samples at {fs:.6g} Hz over {m.duration_s:.4g} s; "
+          f"{' and '.join(m.outputs)}", file=stream)
+    form = "kv wn^2/(s^2 + 2 zeta wn s + wn^2)" if loop.order == 2 else "kv/(tau s + 1)"
+    delay = "with a dead time" if "delay_s" in est else "no dead time"
+    print(f"model    {'second' if loop.order == 2 else 'first'} order, {form}, {delay}", file=stream)
+
+    def row(label, e, text, extra=""):
+        print(f"{label:<8} {text:<22} +- {e.sd:.3g} ({e.rel_pct:.2g} %){extra}", file=stream)
+
+    row("kv", est["kv"], f"{loop.kv:.6g} (mm/s)/V")
+    if loop.order == 2:
+        row("wn", est["wn"], f"{loop.wn:.6g} rad/s", f"   {loop.wn / 6.283185307179586:.5g} Hz")
+        row("zeta", est["zeta"], f"{loop.zeta:.5g}")
+    else:
+        row("tau", est["tau"], f"{loop.tau:.5g} s")
+    if "delay_s" in est:
+        e = est["delay_s"]
+        print(f"{'delay':<8} {f'{loop.delay_s:.4g} s':<22} +- {e.sd:.2g} s  ({loop.delay_s / m.sample_period_s:.3g} samples)",
+              file=stream)
+    e = est["design_tau"]
+    print(f"design   tau {ident.design_tau:.5g} s +- {e.sd:.2g}, kv {ident.design_kv:.6g} (mm/s)/V  "
+          f"(first-order model for the controller: tau = {_design_rule(ident)})", file=stream)
+    for name, value in ident.nrmse.items():
+        unit = "mm" if name == "position" else "mm/s"
+        print(f"fit      {name} NRMSE {100 * value:.3g} %, residual {ident.residual_rms[name]:.3g} {unit} rms", file=stream)
+    for w in ident.warnings:
+        print(f"warning: {w}", file=stream)

@@ -1,0 +1,143 @@
+"""Machine files with identified axes: the TOML writer and the axis replacement.
+
+:func:`machine_toml` writes every field of :class:`~contourlab.machine.Machine` and of each
+:class:`~contourlab.machine.Axis` from the dataclass fields themselves, so a field added to
+either later is written too, and ``Machine.from_toml`` reads the file back as the same
+machine. The machine's ``name`` is left out: a machine file is named by its file stem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+from ..machine import AXIS_LETTERS, Axis, Machine
+from ..errors import OptionError
+from .fit import Identification
+
+#: Where ``--axes`` takes every field that is not identified.
+DEFAULT_BASE = "mill-xyz"
+
+
+def machine_toml(machine: Machine, comment: str = "") -> str:
+    """TOML text of a machine, every field explicit.
+
+    Parameters
+    ----------
+    machine : Machine
+        Units as in the dataclass: mm, s, V.
+    comment : str
+        Lines written first, each as a ``#`` comment.
+
+    Returns
+    -------
+    str
+        A ``[machine]`` table and one ``[axes.<letter>]`` table per axis.
+    """
+    lines = [f"# {c}".rstrip() for c in comment.splitlines()] if comment else []
+    lines.append("[machine]")
+    for f in dataclasses.fields(machine):
+        if f.name in ("name", "axes"):
+            continue
+        lines.append(f"{f.name} = {_value(getattr(machine, f.name), f.name)}")
+    for axis in machine.axes:
+        lines.append("")
+        lines.append(f"[axes.{axis.name}]")
+        for f in dataclasses.fields(axis):
+            if f.name == "name":
+                continue
+            lines.append(f"{f.name} = {_value(getattr(axis, f.name), f'axes.{axis.name}.{f.name}')}")
+    return "\n".join(lines) + "\n"
+
+
+def _value(x, where: str) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, int):
+        return str(x)
+    if isinstance(x, float):
+        if math.isnan(x):
+            return "nan"
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return repr(x)  # shortest text that reads back as the same double
+    if isinstance(x, str):
+        return json.dumps(x, ensure_ascii=False)  # a JSON string is a valid TOML basic string
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(_value(v, where) for v in x) + "]"
+    raise TypeError(f"{where}: cannot write a {type(x).__name__} to TOML")
+
+
+def identified_fields(ident: Identification) -> dict:
+    """The axis fields an identification sets: plant order and model, and the design model.
+
+    With a second-order plant, ``tau`` gets the design model's time constant too, so that the
+    file stays consistent if someone switches ``plant_order`` to 1. With a first-order plant,
+    ``wn`` and ``zeta`` are unused and keep the base machine's values. Only fields the Axis
+    dataclass has are returned.
+    """
+    loop = ident.loop
+    values = {"plant_order": loop.order, "kv": loop.kv, "design_tau": ident.design_tau, "design_kv": ident.design_kv}
+    if loop.order == 2:
+        values.update(wn=loop.wn, zeta=loop.zeta, tau=ident.design_tau)
+    else:
+        values.update(tau=loop.tau)
+    names = {f.name for f in dataclasses.fields(Axis)}
+    return {k: float(v) if k != "plant_order" else int(v) for k, v in values.items() if k in names}
+
+
+def parse_axis_letters(text: str) -> str:
+    """Validate ``--axes``: distinct letters of XYZABC, one to six."""
+    letters = text.strip().upper()
+    if not letters:
+        raise OptionError("--axes: give one or more axis letters, e.g. XYZ")
+    for ch in letters:
+        if ch not in AXIS_LETTERS:
+            raise OptionError(f"--axes {text}: {ch!r} is not an axis letter ({AXIS_LETTERS})")
+    if len(set(letters)) != len(letters):
+        raise OptionError(f"--axes {text}: an axis appears twice")
+    return letters
+
+
+def machine_with_axes(ident: Identification, letters: str, base: Machine | None = None, description: str = "") -> Machine:
+    """A machine whose axes all carry the identified model; everything else from ``base``.
+
+    Parameters
+    ----------
+    ident : Identification
+    letters : str
+        Axis letters, e.g. ``"XYZ"``.
+    base : Machine, optional
+        Where the other fields come from (default: the ``mill-xyz`` preset); an axis letter
+        the base lacks copies the base's first axis.
+    description : str
+        The machine's description.
+    """
+    base = base or Machine.preset(DEFAULT_BASE)
+    ident_fields = identified_fields(ident)
+    axes = []
+    for ch in letters:
+        try:
+            template = base.axis(ch)
+        except KeyError:
+            template = dataclasses.replace(base.axes[0], name=ch)
+        axes.append(dataclasses.replace(template, **ident_fields))
+    return dataclasses.replace(base, name="identified", axes=tuple(axes), description=description or base.description)
+
+
+def machine_with_axis_replaced(ident: Identification, letter: str, base: Machine, description: str = "") -> Machine:
+    """``base`` with one axis's plant and design model replaced by the identified ones.
+
+    Raises
+    ------
+    OptionError
+        The base machine has no such axis.
+    """
+    letter = letter.strip().upper()
+    try:
+        base.axis(letter)
+    except KeyError:
+        raise OptionError(f"--axis {letter}: machine {base.name!r} has no {letter} axis (axes: {base.axis_names})") from None
+    m = base.replace_axis(letter, **identified_fields(ident))
+    return m.replace(description=description) if description else m
