@@ -90,6 +90,8 @@ def main(args) -> int:
         if len(axis_letter) != 1:
             raise OptionError(f"--axis {args.axis}: give one axis letter")
     base = Machine.load(args.base or DEFAULT_BASE) if args.toml else None
+    if args.axis is not None and axis_letter not in base.axis_names:
+        raise OptionError(f"--axis {args.axis}: machine {base.name!r} has no {axis_letter} axis (axes: {base.axis_names})")
     inputs = [args.data] + ([args.base] if args.base and Path(args.base).is_file() else [])
     _check_outputs(args, inputs)
     try:

@@ -276,11 +276,14 @@ class _Problem:
         """The best point of a coarse grid over the nonlinear parameters."""
         fs = 1.0 / self.dt
         if self.order == 2:
-            wn = np.geomspace(max(2 * math.pi * 2 / self.duration, 1e-2), 2 * math.pi * fs, 40)
+            # Up to 10x the sample rate: a loop far faster than the sampling is still seen, as a lag.
+            lo, hi = max(2 * math.pi * 2 / self.duration, 1e-2), 2 * math.pi * fs * 10
+            wn = np.geomspace(lo, hi, int(math.ceil(3 * math.log2(hi / lo))) + 1)
             zeta = (0.2, 0.45, 0.8, 1.5)
             grid = [(math.log(w), math.log(z)) for w in wn for z in zeta]
         else:
-            tau = np.geomspace(1.0 / (2 * math.pi * fs), 0.5 * self.duration, 40)
+            lo, hi = 1.0 / (2 * math.pi * fs * 10), 0.5 * self.duration
+            tau = np.geomspace(lo, hi, int(math.ceil(3 * math.log2(hi / lo))) + 1)
             grid = [(math.log(x),) for x in tau]
         if self.fit_delay:
             grid = [g + (0.0,) for g in grid]
@@ -381,9 +384,9 @@ class _Problem:
             f_n = loop.wn / (2 * math.pi)
             if f_n > self.nyquist_hz:
                 out.append(f"wn = {loop.wn:.6g} rad/s ({f_n:.0f} Hz) is above the Nyquist frequency of the data "
-                           f"({self.nyquist_hz:.0f} Hz at {fs:.0f} Hz sampling): the samples cannot show the "
-                           "resonance, so wn and zeta rest only on the loop being exactly second order; "
-                           "sample faster, or fit --order 1")
+                           f"({self.nyquist_hz:.0f} Hz at {fs:.0f} Hz sampling): wn and zeta are not determined "
+                           "(other, aliased pairs fit as well), whatever their standard deviations say; kv and the "
+                           "design model are. Sample faster, or fit --order 1")
         lower, upper = self.bounds
         span = upper - lower
         for i, n in enumerate(self.names):

@@ -37,11 +37,13 @@ SIGNALS = {
 
 
 class MeasurementError(UserError):
-    """A measurement file is malformed; the message starts with ``FILE:LINE:COL:``."""
+    """A measurement file is malformed; the message starts with ``FILE:LINE:COL:`` (``FILE:``
+    alone when the file cannot be read at all, line 0)."""
 
     def __init__(self, message: str, file: str, line: int = 1, column: int = 1):
         self.message, self.file, self.line, self.column = message, file, line, column
-        super().__init__(f"{file}:{line}:{column}: {message}")
+        where = f"{file}:{line}:{column}" if line > 0 else file
+        super().__init__(f"{where}: {message}")
 
     def __reduce__(self):
         return (type(self), (self.message, self.file, self.line, self.column))
@@ -180,7 +182,7 @@ def read_csv(path, columns: dict[str, ColumnSpec] | str | None = None) -> Measur
     try:
         raw = path.read_bytes()
     except OSError as exc:
-        raise MeasurementError(f"cannot read the measurement: {exc.strerror or exc}", name) from None
+        raise MeasurementError(f"cannot read the measurement: {exc.strerror or exc}", name, 0, 0) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -317,15 +319,18 @@ def _locate(columns, header, ncells, name, line_no):
                                        name, line_no, 1)
             index[key] = header.index(spec.name)
         scale[key] = spec.scale
-    have = f"columns: {', '.join(header)}" if header is not None else f"no header line, {ncells} columns"
+    if header is not None:
+        have, ref = f"columns: {', '.join(header)}", "NAME"
+    else:
+        have, ref = f"no header line, {ncells} columns", "N (a column number)"
     for key in ("time", "command"):
         if key not in index:
             standard = SIGNALS[key][0]
-            raise MeasurementError(f"no {standard} column ({SIGNALS[key][1]}); {have}; map another with "
-                                   f"--columns {key}=NAME", name, line_no, 1)
+            raise MeasurementError(f"no {standard} column ({SIGNALS[key][1]}); {have}; map one with "
+                                   f"--columns {key}={ref}", name, line_no, 1)
     if "position" not in index and "velocity" not in index:
         raise MeasurementError(f"no position_mm or velocity_mm_s column; {have}; map one with "
-                               f"--columns position=NAME or velocity=NAME", name, line_no, 1)
+                               f"--columns position={ref} or velocity={ref}", name, line_no, 1)
     seen: dict[int, str] = {}
     for key, i in index.items():
         if i in seen:

@@ -46,7 +46,7 @@ def sample_times(rate_hz: float, duration_s: float, jitter: float = 0.0, seed: i
 def steps(t, levels=(1.0, 0.0, -1.0, 0.0), hold_s: float = 0.02, lead_s: float = 0.005) -> np.ndarray:
     """A step sequence: 0 V for ``lead_s``, then each level (V) for ``hold_s`` (s), cycling."""
     t = np.asarray(t, dtype=np.float64)
-    k = np.floor((t - lead_s) / hold_s).astype(np.int64)
+    k = _index(t - lead_s, hold_s)
     out = np.asarray(levels, dtype=np.float64)[np.mod(k, len(levels))]
     return np.where(t < lead_s, 0.0, out)
 
@@ -77,8 +77,13 @@ def prbs(t, clock_s: float, amplitude_v: float = 1.0, bits: int = 9, lead_s: flo
         state = (state >> 1) | (fb << (bits - 1))
     seq = np.array(seq, dtype=np.float64) * 2.0 - 1.0
     t = np.asarray(t, dtype=np.float64)
-    k = np.floor((t - lead_s) / clock_s).astype(np.int64)
+    k = _index(t - lead_s, clock_s)
     return np.where(t < lead_s, 0.0, amplitude_v * seq[np.mod(k, seq.size)])
+
+
+def _index(t, period):
+    """floor(t / period), robust to t being a multiple of the period up to rounding."""
+    return np.floor(t / period + 1e-9).astype(np.int64)
 
 
 def plant_params(loop: VelocityLoop) -> "_core.AxisPlantParams":

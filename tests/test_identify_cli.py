@@ -1,0 +1,197 @@
+"""``contourlab identify`` on the command line: JSON, machine files that ``run`` loads, plots, refusals."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("scipy")
+
+from contourlab.cli import build_parser, main  # noqa: E402
+from contourlab.identify.example import EXAMPLE_LOOP, example_path  # noqa: E402
+from contourlab.identify.machine_file import machine_toml  # noqa: E402
+from contourlab.machine import Axis, Machine  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+LINE = ROOT / "gcode" / "paper" / "line.nc"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture
+def data(tmp_path):
+    p = tmp_path / "y-step.csv"
+    shutil.copyfile(str(example_path()), p)
+    return p
+
+
+def close(a, b, rel=0.03):
+    return abs(a / b - 1.0) < rel
+
+
+def test_json_contract(data, tmp_path, capsys):
+    out = tmp_path / "y.json"
+    assert main(["identify", str(data), "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "kv" in printed and "wn" in printed and "NRMSE" in printed
+    d = json.loads(out.read_text())
+    for key in ("kv", "wn", "zeta", "tau", "delay_s", "nrmse", "uncertainty", "design_tau", "design_kv", "warnings"):
+        assert key in d, key
+    assert close(d["kv"], EXAMPLE_LOOP.kv) and close(d["wn"], EXAMPLE_LOOP.wn) and close(d["zeta"], EXAMPLE_LOOP.zeta)
+    assert d["tau"] == pytest.approx(2 * d["zeta"] / d["wn"])  # order 2: tau is the design model's
+    assert d["delay_s"] == 0.0 and d["delay_fitted"] is False
+    assert 0 < d["nrmse"] < 0.01
+    for key in ("kv", "wn", "zeta"):
+        u = d["uncertainty"][key]
+        assert 0 < u["sd"] and u["rel_pct"] == pytest.approx(100 * u["sd"] / d[key])
+    assert d["samples"] == 4001 and d["sample_rate_hz"] == pytest.approx(20_000)
+
+
+def test_json_with_delay_and_first_order(data, tmp_path):
+    out = tmp_path / "y.json"
+    assert main(["identify", str(data), "--order", "1", "--delay", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["order"] == 1 and d["wn"] is None and d["zeta"] is None
+    assert d["delay_fitted"] is True and "delay_s" in d["uncertainty"]
+    # A first-order fit with a delay spends the second-order lag on tau + delay.
+    assert d["design_tau"] == pytest.approx(d["tau"] + d["delay_s"])
+    assert close(d["design_tau"], 2 * EXAMPLE_LOOP.zeta / EXAMPLE_LOOP.wn, rel=0.05)
+
+
+def test_toml_with_axes_runs(data, tmp_path, capsys):
+    toml = tmp_path / "my-mill.toml"
+    assert main(["identify", str(data), "--axes", "XYZ", "--toml", str(toml)]) == 0
+    m = Machine.from_toml(toml)
+    mill = Machine.preset("mill-xyz")
+    assert m.axis_names == "XYZ" and m.name == "my-mill"
+    for a in m.axes:
+        assert a.plant_order == 2
+        assert close(a.kv, EXAMPLE_LOOP.kv) and close(a.wn, EXAMPLE_LOOP.wn) and close(a.zeta, EXAMPLE_LOOP.zeta)
+        assert a.design_tau == pytest.approx(2 * a.zeta / a.wn) and a.design_kv == a.kv
+        # everything not identified is mill-xyz's
+        same = {f.name for f in dataclasses.fields(Axis)} - {"name", "plant_order", "kv", "wn", "zeta", "tau",
+                                                              "design_tau", "design_kv"}
+        for name in same:
+            assert getattr(a, name) == getattr(mill.axis(a.name), name), name
+    for f in dataclasses.fields(Machine):
+        if f.name not in ("name", "axes", "description"):
+            assert getattr(m, f.name) == getattr(mill, f.name), f.name
+    capsys.readouterr()
+    assert main(["run", str(LINE), "--machine", str(toml), "--controller", "p"]) == 0
+    assert "my-mill" in capsys.readouterr().out
+
+
+def test_toml_default_axes_and_first_order_runs(data, tmp_path, capsys):
+    toml = tmp_path / "first.toml"
+    assert main(["identify", str(data), "--order", "1", "--toml", str(toml)]) == 0
+    m = Machine.from_toml(toml)
+    assert m.axis_names == "XYZ"
+    assert all(a.plant_order == 1 and a.design_tau == pytest.approx(a.tau) for a in m.axes)
+    assert main(["run", str(LINE), "--machine", str(toml)]) == 0
+
+
+def test_toml_replaces_one_axis_of_a_preset(data, tmp_path, capsys):
+    toml = tmp_path / "mismatch-y.toml"
+    assert main(["identify", str(data), "--axis", "Y", "--base", "paper-xy-mismatch", "--toml", str(toml)]) == 0
+    base = Machine.preset("paper-xy-mismatch")
+    m = Machine.from_toml(toml)
+    assert m.axis("X") == base.axis("X")
+    y = m.axis("Y")
+    assert close(y.wn, EXAMPLE_LOOP.wn) and close(y.kv, EXAMPLE_LOOP.kv)
+    assert y.kp == base.axis("Y").kp and y.max_velocity == base.axis("Y").max_velocity
+    assert (m.ts, m.substep, m.rapid_rate) == (base.ts, base.substep, base.rapid_rate)
+    assert main(["run", str(LINE), "--machine", str(toml), "--controller", "p"]) == 0
+
+
+def test_toml_replaces_one_axis_of_a_file_and_refuses_to_overwrite_it(data, tmp_path, capsys):
+    base = tmp_path / "shop.toml"
+    base.write_text("[machine]\nts = 0.0005\n[axes.X]\nkp = 0.8\n[axes.Y]\nkp = 0.6\n")
+    line = _error(capsys, [str(data), "--axis", "Y", "--base", str(base), "--toml", str(base)])
+    assert "--toml" in line and "input file" in line
+    assert base.read_text().startswith("[machine]\nts = 0.0005")  # untouched
+    out = tmp_path / "shop-y.toml"
+    assert main(["identify", str(data), "--axis", "y", "--base", str(base), "--toml", str(out)]) == 0
+    m = Machine.from_toml(out)
+    assert m.ts == 0.0005 and m.axis("X").kp == 0.8 and m.axis("Y").kp == 0.6
+    assert close(m.axis("Y").zeta, EXAMPLE_LOOP.zeta) and m.axis("X").wn == Axis("X").wn
+
+
+def test_delay_is_reported_as_not_in_the_plant(data, tmp_path, capsys):
+    toml = tmp_path / "d.toml"
+    assert main(["identify", str(data), "--delay", "--order", "1", "--toml", str(toml)]) == 0
+    out = capsys.readouterr().out
+    assert "no dead time" in out and "design_tau only" in out
+    assert "not part of the simulated plant" in toml.read_text()
+
+
+def test_plot(data, tmp_path):
+    png = tmp_path / "fit.png"
+    assert main(["identify", str(data), "--plot", str(png)]) == 0
+    assert png.read_bytes()[:8] == PNG_MAGIC and png.stat().st_size > 20_000
+
+
+def _error(capsys, argv):
+    capsys.readouterr()
+    code = main(["identify", *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize(
+    "extra,needle",
+    [
+        (["--json", "{data}"], "--json {data}: that is the input file"),
+        (["--plot", "{data}"], "--plot {data}: that is the input file"),
+        (["--toml", "{tmp}/a.toml", "--json", "{tmp}/a.toml"], "--toml {tmp}/a.toml: --json writes the same file"),
+        (["--axes", "XYZ"], "add --toml FILE"),
+        (["--toml", "{tmp}/a.toml", "--base", "paper-xy"], "--base goes with --axis"),
+        (["--toml", "{tmp}/a.toml", "--axes", "XQ"], "'Q' is not an axis letter"),
+        (["--toml", "{tmp}/a.toml", "--axes", "XX"], "appears twice"),
+        (["--toml", "{tmp}/a.toml", "--axis", "Z", "--base", "paper-xy"], "machine 'paper-xy' has no Z axis"),
+        (["--toml", "{tmp}/a.toml", "--axis", "Y", "--base", "nope"], "unknown machine 'nope'"),
+        (["--toml", "{tmp}/missing/a.toml"], "does not exist"),
+    ],
+)
+def test_refusals(data, tmp_path, capsys, extra, needle):
+    fmt = {"data": str(data), "tmp": str(tmp_path)}
+    line = _error(capsys, [str(data)] + [x.format(**fmt) for x in extra])
+    assert needle.format(**fmt) in line, line
+    assert not (tmp_path / "a.toml").exists()
+
+
+def test_help_lists_the_command():
+    text = build_parser().format_help()
+    assert "identify" in text
+    with pytest.raises(SystemExit) as info:
+        main(["identify", "--help"])
+    assert info.value.code == 0
+
+
+@pytest.mark.parametrize("name", Machine.preset_names())
+def test_toml_writer_round_trips_every_preset(name):
+    m = Machine.preset(name)
+    text = machine_toml(m, "a comment\nsecond line")
+    assert text.startswith("# a comment\n# second line\n[machine]\n")
+    assert Machine.from_toml_text(text, name=m.name, source="round-trip") == m
+
+
+def test_toml_writer_takes_fields_from_the_dataclasses():
+    """A field someone adds to Axis later is written without touching the writer."""
+
+    @dataclasses.dataclass(frozen=True)
+    class FutureAxis(Axis):
+        following_error_limit: float = 1.5
+        tags: tuple = ("a", 'quote"d')
+
+    m = Machine(name="f", axes=(FutureAxis("X"),), description='tab\there "and" µ')
+    text = machine_toml(m)
+    assert "following_error_limit = 1.5" in text and 'tags = ["a", "quote\\"d"]' in text
+    import tomllib
+
+    parsed = tomllib.loads(text)
+    assert parsed["machine"]["description"] == 'tab\there "and" µ'
+    assert parsed["axes"]["X"]["max_velocity"] == float("inf")
