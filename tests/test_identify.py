@@ -179,9 +179,12 @@ def test_errors_without_excitation_or_with_reversed_counting():
         identify(reversed_)
 
 
-def test_model_response_matches_the_core_plant():
-    """The fit's closed-form model against the core's RK4 plant, uneven samples, delay, both orders."""
-    t = sample_times(20_000, 0.05, jitter=0.3, seed=4)
+@pytest.mark.parametrize("jitter", [0.0, 0.3], ids=["uniform", "uneven"])
+def test_model_response_matches_the_core_plant(jitter):
+    """The fit's closed-form model against the core's RK4 plant: both orders, under- and
+    overdamped, with and without a fractional delay, on uniform (recursive filter) and uneven
+    (prefix scan) samples."""
+    t = sample_times(20_000, 0.05, jitter=jitter, seed=4)
     u = excitation("prbs", t)
     for loop in (PAPER, VelocityLoop(2, 40.0, 900.0, 1.7), VelocityLoop(2, 40.0, 900.0, 1.0),
                  VelocityLoop(2, 75.0, 6389.5, 0.5731, delay_s=73e-6), VelocityLoop(1, 60.0, tau=4e-4, delay_s=3.3e-4)):

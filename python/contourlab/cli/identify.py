@@ -8,6 +8,7 @@ optionally writes them as JSON, as a machine file and as a figure (see
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -109,7 +110,9 @@ def main(args) -> int:
         source = Path(args.data).name
         what = f"{'second' if ident.loop.order == 2 else 'first'}-order velocity loop identified from {source}"
         if args.axis:
-            machine = machine_with_axis_replaced(ident, args.axis, base)
+            note = f"axis {args.axis.upper()} identified from {source}"
+            machine = machine_with_axis_replaced(ident, args.axis, base,
+                                                 description=f"{base.description}; {note}" if base.description else note)
             header = f"{base.name} with axis {args.axis.upper()}'s {what}"
         else:
             letters = letters or "XYZ"
@@ -196,7 +199,7 @@ def _print(ident, stream) -> None:
 
     row("kv", est["kv"], f"{loop.kv:.6g} (mm/s)/V")
     if loop.order == 2:
-        row("wn", est["wn"], f"{loop.wn:.6g} rad/s", f"   {loop.wn / 6.283185307179586:.5g} Hz")
+        row("wn", est["wn"], f"{loop.wn:.6g} rad/s", f"   {loop.wn / math.tau:.5g} Hz")
         row("zeta", est["zeta"], f"{loop.zeta:.5g}")
     else:
         row("tau", est["tau"], f"{loop.tau:.5g} s")

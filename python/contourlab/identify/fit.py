@@ -125,14 +125,14 @@ class Identification:
         out = {
             "source": m.source if m else None,
             "samples": m.samples if m else None,
-            "sample_rate_hz": 1.0 / m.sample_period_s if m else None,
+            "sample_rate_hz": float(f"{1.0 / m.sample_period_s:.12g}") if m else None,
             "duration_s": m.duration_s if m else None,
             "outputs": list(self.nrmse),
             "order": loop.order,
             "kv": loop.kv,
             "wn": loop.wn if second else None,
             "zeta": loop.zeta if second else None,
-            "tau": self.design_tau - loop.delay_s if not second else self.design_tau,
+            "tau": self.design_tau if second else loop.tau,
             "delay_s": loop.delay_s,
             "delay_fitted": "delay_s" in self.estimates,
             "design_tau": self.design_tau,
@@ -143,8 +143,6 @@ class Identification:
             "uncertainty": {k: {"sd": e.sd, "rel_pct": e.rel_pct} for k, e in self.estimates.items()},
             "warnings": list(self.warnings),
         }
-        if not second:
-            out["tau"] = loop.tau
         return out
 
 
@@ -236,7 +234,8 @@ class _Problem:
         return VelocityLoop(1, kv, tau=math.exp(theta[0]), delay_s=d)
 
     def columns(self, theta):
-        """Unit-kv responses per output, weighted, stacked: the kv column and the p0 column."""
+        """The weighted kv column (unit-kv responses of every output, stacked), the p0 column
+        (None without position data) and the weighted measurements."""
         gp, gv = unit_response(self.loop(theta), self.t, self.u)
         kv_col, p0_col, y = [], [], []
         for name, meas, w in self.outputs:
@@ -244,20 +243,33 @@ class _Problem:
             kv_col.append(w * g)
             p0_col.append(np.full(g.size, w) if name == "position" else np.zeros(g.size))
             y.append(w * meas)
-        cols = [np.concatenate(kv_col)]
-        if self.has_position:
-            cols.append(np.concatenate(p0_col))
-        return np.column_stack(cols), np.concatenate(y)
+        p0 = np.concatenate(p0_col) if self.has_position else None
+        return np.concatenate(kv_col), p0, np.concatenate(y)
 
     @property
     def has_position(self) -> bool:
         return any(o[0] == "position" for o in self.outputs)
 
     def linear(self, theta):
-        """kv and p0 (if position is measured) by linear least squares, and the weighted residual."""
-        a, y = self.columns(theta)
-        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
-        return coef, a @ coef - y
+        """kv and p0 (if position is measured) by linear least squares, and the weighted residual.
+
+        Two columns, solved by Gram-Schmidt with elementwise sums: a LAPACK solve of a tall
+        matrix would start BLAS threads, which on a busy machine cost more than the fit.
+        """
+        c1, c2, y = self.columns(theta)
+        n1 = math.sqrt(_dot(c1, c1))
+        if not n1 > 0:
+            return np.zeros(1 if c2 is None else 2), -y
+        q1 = c1 / n1
+        if c2 is None:
+            kv = _dot(q1, y) / n1
+            return np.array([kv]), kv * c1 - y
+        r12 = _dot(q1, c2)
+        c2o = c2 - r12 * q1
+        n2 = math.sqrt(_dot(c2o, c2o))
+        p0 = _dot(c2o, y) / (n2 * n2)
+        kv = (_dot(q1, y) - r12 * p0) / n1
+        return np.array([kv, p0]), kv * c1 + p0 * c2 - y
 
     def residual(self, theta):
         return self.linear(theta)[1]
@@ -265,10 +277,9 @@ class _Problem:
     def full_residual(self, x):
         """Weighted residual of all parameters: (log kv, theta..., p0)."""
         ntheta = len(self.names)
-        theta = x[1:1 + ntheta]
-        a, y = self.columns(theta)
-        coef = [math.exp(x[0])] + ([x[1 + ntheta]] if self.has_position else [])
-        return a @ np.array(coef) - y
+        c1, c2, y = self.columns(x[1:1 + ntheta])
+        r = math.exp(x[0]) * c1 - y
+        return r + x[1 + ntheta] * c2 if c2 is not None else r
 
     # -- the search --------------------------------------------------------------------
 
@@ -291,7 +302,7 @@ class _Problem:
         for g in grid:
             g = np.clip(np.array(g), self.bounds[0], self.bounds[1])
             coef, r = self.linear(g)
-            cost = float(r @ r)
+            cost = _dot(r, r)
             if cost < best_cost:
                 best, best_cost, best_kv = g, cost, coef[0]
         if not best_kv > 0:
@@ -328,7 +339,7 @@ class _Problem:
             lower[1 + len(self.names) - 1] = 0.0
         jac = _jacobian(self.full_residual, x, steps, lower)
         dof = max(r.size - x.size, 1)
-        s2 = float(r @ r) / dof
+        s2 = _dot(r, r) / dof
         jtj = jac.T @ jac
         cov = s2 * np.linalg.pinv(jtj, rcond=1e-15)
         sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -427,6 +438,11 @@ class _Problem:
                 out.append(f"the model fits the {name} poorly (NRMSE {100 * e:.1f} %): look at the residual plot "
                            "(friction, saturation, a load, or dynamics of higher order)")
         return out
+
+
+def _dot(a, b) -> float:
+    """Sum of a * b without BLAS (no thread start-up on long vectors)."""
+    return float(np.einsum("i,i->", a, b))
 
 
 def _jacobian(fun, x, steps, lower):

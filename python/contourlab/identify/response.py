@@ -7,11 +7,14 @@ The models are DESIGN.md section 3's, with an optional dead time d (s) on the co
 
 The command is held between samples (zero-order hold: ``command[k]`` acts on
 ``[t[k], t[k+1])``), so the response between two breakpoints of the delayed command is the
-closed-form solution of a linear ODE under a constant input. The samples may be unevenly
-spaced; each interval gets its own transition matrix from the closed form, and the
-time-varying recurrence is solved by a parallel prefix scan (log2(N) vectorised passes
-instead of a Python loop over the samples). A fractional delay is exact: the delayed command
-switches at ``t[k] + d``, which splits intervals.
+closed-form solution of a linear ODE under a constant input. A fractional delay is exact:
+the delayed command switches at ``t[k] + d``, inside a sample interval.
+
+Uniform samples make the recursion time-invariant (each sample step is the same composition
+of at most two exact sub-steps), so it runs as a recursive filter (``scipy.signal.lfilter``).
+Uneven samples give every interval its own transition matrix, and the time-varying
+recursion is solved by a parallel prefix scan: log2(N) vectorised passes instead of a Python
+loop over the samples.
 
 Initial state: the axis is in steady state under the first command sample (at rest when it
 is 0 V); before the record the command is taken to have held that first value.
@@ -86,16 +89,15 @@ def unit_response(loop: VelocityLoop, t: np.ndarray, u: np.ndarray) -> tuple[np.
     Returns position (mm per (mm/s)/V) and velocity ((mm/s) per (mm/s)/V) at the samples.
     """
     n = t.size
+    if loop.order not in (1, 2):
+        raise ValueError(f"order must be 1 or 2, got {loop.order!r}")
     if n < 2:
         return np.zeros(n), np.full(n, u[0] if n else 0.0)
+    h = np.diff(t)
+    if np.ptp(h) <= 1e-9 * h.mean():
+        return _uniform(loop, (t[-1] - t[0]) / (n - 1), u)
     breaks, inputs, at_sample = _delayed_intervals(t, u, loop.delay_s)
-    h = np.diff(breaks)
-    if loop.order == 2:
-        p, v = _second_order(loop.wn, loop.zeta, h, inputs, u[0])
-    elif loop.order == 1:
-        p, v = _first_order(loop.tau, h, inputs, u[0])
-    else:
-        raise ValueError(f"order must be 1 or 2, got {loop.order!r}")
+    p, v = _scanned(loop, np.diff(breaks), inputs, u[0])
     return p[at_sample], v[at_sample]
 
 
@@ -116,8 +118,26 @@ def _delayed_intervals(t, u, delay):
     return breaks, inputs, at_sample
 
 
-def _second_order(wn: float, zeta: float, h: np.ndarray, w: np.ndarray, u0: float):
-    """Unit-gain position and velocity at every breakpoint of the second-order loop."""
+def _coefficients(loop: VelocityLoop, h):
+    """The exact step over intervals of length h (array or scalar) under a constant input w.
+
+    The state is x = (v, a / wn) for the second order (dimensionless transitions, so the
+    scan's cut-off means the same for every wn) and x = (v,) for the first. Returns
+    (phi, gamma, cp, gp): x' = phi x + gamma w and the position gained over the interval,
+    cp . x + gp w; shapes (n, n, *h), (n, *h), (n, *h), h.
+    """
+    h = np.asarray(h, dtype=np.float64)
+    if loop.order == 1:
+        tau = loop.tau
+        x = h / tau
+        one_minus_a = -np.expm1(-x)
+        # tau (x - (1 - e^-x)): a series where the difference would cancel
+        small = x < 1e-2
+        xs = np.where(small, x, 0.0)
+        series = xs * xs * (1 / 2 - xs * (1 / 6 - xs * (1 / 24 - xs * (1 / 120 - xs / 720))))
+        gp = tau * np.where(small, series, x - one_minus_a)
+        return (np.array([[1.0 - one_minus_a]]), np.array([one_minus_a]), np.array([tau * one_minus_a]), gp)
+    wn, zeta = loop.wn, loop.zeta
     sigma = zeta * wn
     if zeta <= 1.0:
         wd = wn * np.sqrt(1.0 - zeta * zeta)
@@ -132,37 +152,69 @@ def _second_order(wn: float, zeta: float, h: np.ndarray, w: np.ndarray, u0: floa
         x = 2.0 * q * h
         es = slow * h * np.where(x > 0, -np.expm1(-x) / np.where(x > 0, x, 1.0), 1.0)
     wn2 = wn * wn
-    # Transition of y = (v, a / wn): dimensionless, so the scan's cut-off means the same for every wn.
     f11 = ec + sigma * es
-    f12 = es * wn
-    f21 = -es * wn
-    f22 = ec - sigma * es
+    phi = np.array([[f11, es * wn], [-es * wn, ec - sigma * es]])
     v_step = 1.0 - f11
-    a_step = wn * es  # (a / wn) of the unit step response
-    p_step = h - 2.0 * sigma / wn2 * (1.0 - ec) + (2.0 * sigma * sigma / wn2 - 1.0) * es
-    p_from_v = h - p_step  # integral over the interval of the free velocity per unit v0
-    p_from_a = v_step / wn  # ... per unit a0 / wn
-    y1, y2 = _scan2(f11, f12, f21, f22, v_step * w, a_step * w, u0, 0.0)
-    dp = p_from_v * y1[:-1] + p_from_a * y2[:-1] + p_step * w
-    p = np.concatenate(([0.0], np.cumsum(dp)))
-    return p, y1
+    gamma = np.array([v_step, wn * es])  # the unit step response's (v, a / wn)
+    gp = h - 2.0 * sigma / wn2 * (1.0 - ec) + (2.0 * sigma * sigma / wn2 - 1.0) * es
+    # The free velocity integrated over the interval, per unit v0 and per unit a0 / wn
+    cp = np.array([h - gp, v_step / wn])
+    return phi, gamma, cp, gp
 
 
-def _first_order(tau: float, h: np.ndarray, w: np.ndarray, u0: float):
-    """Unit-gain position and velocity at every breakpoint of the first-order loop."""
-    x = h / tau
-    one_minus_a = -np.expm1(-x)
-    a = 1.0 - one_minus_a
-    # tau (x - (1 - e^-x)): the series where the difference would cancel
-    small = x < 1e-2
-    xs = np.where(small, x, 0.0)
-    series = xs * xs * (1 / 2 - xs * (1 / 6 - xs * (1 / 24 - xs * (1 / 120 - xs / 720))))
-    p_step = tau * np.where(small, series, x - one_minus_a)
-    p_from_v = tau * one_minus_a
-    v = _scan1(a, one_minus_a * w, u0)
-    dp = p_from_v * v[:-1] + p_step * w
-    p = np.concatenate(([0.0], np.cumsum(dp)))
-    return p, v
+def _scanned(loop, h, w, u0):
+    """Unit-gain position and velocity at every breakpoint, intervals of any lengths h."""
+    phi, gamma, cp, gp = _coefficients(loop, h)
+    if loop.order == 2:
+        y1, y2 = _scan2(phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1], gamma[0] * w, gamma[1] * w, u0, 0.0)
+        dp = cp[0] * y1[:-1] + cp[1] * y2[:-1] + gp * w
+    else:
+        y1 = _scan1(phi[0, 0], gamma[0] * w, u0)
+        dp = cp[0] * y1[:-1] + gp * w
+    return np.concatenate(([0.0], np.cumsum(dp))), y1
+
+
+def _uniform(loop, dt, u):
+    """Unit-gain position and velocity on uniform samples: a time-invariant recursion, by lfilter.
+
+    With the delay d = (m + f) dt, 0 <= f < 1, the command switches f dt into each interval:
+    interval k sees u[k-m-1] and then u[k-m], so one sample step is the composition of two
+    exact sub-steps with two inputs, the same for every k.
+    """
+    from scipy.signal import lfilter
+
+    n = u.size
+    d = max(loop.delay_s, 0.0) / dt
+    m = int(np.floor(d + 1e-12))
+    f = d - m
+    if f < 1e-12:
+        f = 0.0
+    phi, gamma, cp, gp = _coefficients(loop, dt if f == 0.0 else (1.0 - f) * dt)
+    if f == 0.0:
+        steps = [(gamma, gp, m)]
+    else:
+        phi1, gamma1, cp1, gp1 = _coefficients(loop, f * dt)
+        steps = [(phi @ gamma1, gp1 + cp @ gamma1, m + 1), (gamma, gp, m)]
+        cp = cp1 + phi1.T @ cp
+        phi = phi @ phi1
+    # Deviation from the steady state under u[0], which is also the pre-record command.
+    du = u - u[0]
+    size = phi.shape[0]
+    x = np.zeros((size, n))
+    dp = np.zeros(n)
+    for g, e, shift in steps:
+        w = np.concatenate((np.zeros(min(shift, n)), du[: max(n - shift, 0)]))  # u[k - shift]
+        if size == 2:
+            # (zI - phi)^-1 g, written out: one second-order filter per state
+            a = [1.0, -(phi[0, 0] + phi[1, 1]), phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]]
+            x[0] += lfilter([0.0, g[0], phi[0, 1] * g[1] - phi[1, 1] * g[0]], a, w)
+            x[1] += lfilter([0.0, g[1], phi[1, 0] * g[0] - phi[0, 0] * g[1]], a, w)
+        else:
+            x[0] += lfilter([0.0, g[0]], [1.0, -phi[0, 0]], w)
+        dp += e * w
+    x[0] += u[0]  # the steady state: v = u0, a = 0
+    dp += sum(c * xi for c, xi in zip(cp, x)) + sum(e for _, e, _ in steps) * u[0]
+    return np.concatenate(([0.0], np.cumsum(dp[:-1]))), x[0]
 
 
 def _scan1(a, b, x0):
