@@ -120,11 +120,24 @@ def test_toml_replaces_one_axis_of_a_file_and_refuses_to_overwrite_it(data, tmp_
 
 
 def test_delay_is_reported_as_not_in_the_plant(data, tmp_path, capsys):
+    from contourlab.identify import VelocityLoop
+    from contourlab.identify.synthesis import chirp, measure, sample_times, write_csv
+
+    t = sample_times(20_000, 0.2)
+    delayed = measure(VelocityLoop(2, 75.0, 6389.5, 0.5731, delay_s=250e-6), t, chirp(t, 20, 3000, 0.19),
+                      noise_std_mm=0.0005, encoder_resolution_mm=1 / 1200, seed=5)
+    csv = tmp_path / "delayed.csv"
+    write_csv(csv, delayed)
     toml = tmp_path / "d.toml"
-    assert main(["identify", str(data), "--delay", "--order", "1", "--toml", str(toml)]) == 0
+    assert main(["identify", str(csv), "--delay", "--toml", str(toml)]) == 0
     out = capsys.readouterr().out
     assert "no dead time" in out and "design_tau only" in out
+    m = Machine.from_toml(toml)
+    assert m.axis("X").design_tau == pytest.approx(2 * 0.5731 / 6389.5 + 250e-6, rel=0.02)
     assert "not part of the simulated plant" in toml.read_text()
+    # No delay in the data: --delay finds none worth a warning.
+    assert main(["identify", str(data), "--delay", "--toml", str(tmp_path / "n.toml")]) == 0
+    assert "no dead time:" not in capsys.readouterr().out
 
 
 def test_plot(data, tmp_path):

@@ -120,7 +120,7 @@ def main(args) -> int:
             header = f"Axes {letters}: {what}; other fields from {DEFAULT_BASE}"
         notes = [f"Written by contourlab identify: {header}.",
                  f"NRMSE {100 * ident.primary_nrmse:.3g} %; design_tau = {_design_rule(ident)}."]
-        if ident.loop.delay_s > 0:
+        if _significant_delay(ident):
             notes.append(f"The identified delay ({ident.loop.delay_s:.4g} s) is not part of the simulated plant; "
                          "it is in design_tau only.")
         if ident.loop.order == 1:
@@ -135,7 +135,7 @@ def main(args) -> int:
 
         write_atomic(args.toml, write)
         print(f"wrote    {args.toml} (axes {machine.axis_names})", file=sys.stdout)
-        if ident.loop.delay_s > 0:
+        if _significant_delay(ident):
             print(f"warning: the machine model has no dead time: {args.toml} carries the delay in design_tau only",
                   file=sys.stdout)
     if args.plot:
@@ -146,7 +146,14 @@ def main(args) -> int:
 
 
 def _design_rule(ident) -> str:
-    return "2 zeta / wn + delay" if ident.loop.order == 2 else "tau + delay"
+    rule = "2 zeta / wn" if ident.loop.order == 2 else "the plant's tau"
+    return rule + (" + delay" if "delay_s" in ident.estimates else "")
+
+
+def _significant_delay(ident) -> bool:
+    """A fitted delay more than twice its standard deviation (so not just noise around 0)."""
+    e = ident.estimates.get("delay_s")
+    return e is not None and e.value > 2 * e.sd
 
 
 def _check_outputs(args, inputs) -> None:
