@@ -60,7 +60,8 @@ def test_headerless_halsampler_file_by_column_numbers(tmp_path):
 
 
 def test_uneven_times_are_kept(tmp_path):
-    lines = ["time_s,command_v,position_mm"] + [f"{i * 1e-4 + (2e-5 if i % 3 == 1 else 0):.6f},1,{i * 0.01}" for i in range(N)]
+    lines = ["time_s,command_v,position_mm"]
+    lines += [f"{i * 1e-4 + (2e-5 if i % 3 == 1 else 0):.6f},1,{i * 0.01}" for i in range(N)]
     m = read_csv(write(tmp_path, lines))
     assert np.ptp(np.diff(m.time_s)) == pytest.approx(4e-5)
 

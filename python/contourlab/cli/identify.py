@@ -75,24 +75,26 @@ def register(sub) -> None:
 def main(args) -> int:
     from ..identify import identify, read_csv
     from ..identify.fit import IdentificationError
-    from ..identify.machine_file import DEFAULT_BASE, machine_toml, machine_with_axes, machine_with_axis_replaced, parse_axis_letters
+    from ..identify.machine_file import DEFAULT_BASE, parse_axis_letters
     from ..identify.measurement import parse_column_map
     from ..machine import Machine
-    from ..output import write_atomic, write_json
+    from ..output import write_json
 
+    # Every option is checked before the file is read and fitted.
     columns = parse_column_map(args.columns)
     if (args.axes or args.axis or args.base) and not args.toml:
         raise OptionError("--axes, --axis and --base choose what --toml writes; add --toml FILE")
     if args.base and not args.axis:
         raise OptionError("--base goes with --axis LETTER (the axis to replace)")
-    letters = parse_axis_letters(args.axes) if args.axes else None
-    if args.axis is not None:
-        axis_letter = parse_axis_letters(args.axis)
-        if len(axis_letter) != 1:
-            raise OptionError(f"--axis {args.axis}: give one axis letter")
+    letters = parse_axis_letters(args.axes) if args.axes else "XYZ"
     base = Machine.load(args.base or DEFAULT_BASE) if args.toml else None
-    if args.axis is not None and axis_letter not in base.axis_names:
-        raise OptionError(f"--axis {args.axis}: machine {base.name!r} has no {axis_letter} axis (axes: {base.axis_names})")
+    if args.axis is not None:
+        args.axis = parse_axis_letters(args.axis)
+        if len(args.axis) != 1:
+            raise OptionError(f"--axis {args.axis}: give one axis letter")
+        if args.axis not in base.axis_names:
+            raise OptionError(f"--axis {args.axis}: machine {base.name!r} has no {args.axis} axis "
+                              f"(axes: {base.axis_names})")
     inputs = [args.data] + ([args.base] if args.base and Path(args.base).is_file() else [])
     _check_outputs(args, inputs)
     try:
@@ -100,49 +102,55 @@ def main(args) -> int:
     except ImportError:
         raise IdentificationError("contourlab identify needs scipy: pip install 'scipy>=1.10'") from None
 
-    measurement = read_csv(args.data, columns)
-    ident = identify(measurement, order=args.order, delay=args.delay)
+    ident = identify(read_csv(args.data, columns), order=args.order, delay=args.delay)
     _print(ident, sys.stdout)
-
     if args.json:
         write_json(args.json, ident.to_dict())
     if args.toml:
-        source = Path(args.data).name
-        what = f"{'second' if ident.loop.order == 2 else 'first'}-order velocity loop identified from {source}"
-        if args.axis:
-            note = f"axis {args.axis.upper()} identified from {source}"
-            machine = machine_with_axis_replaced(ident, args.axis, base,
-                                                 description=f"{base.description}; {note}" if base.description else note)
-            header = f"{base.name} with axis {args.axis.upper()}'s {what}"
-        else:
-            letters = letters or "XYZ"
-            machine = machine_with_axes(ident, letters, base, description=f"axes {letters}: {what}")
-            header = f"Axes {letters}: {what}; other fields from {DEFAULT_BASE}"
-        notes = [f"Written by contourlab identify: {header}.",
-                 f"NRMSE {100 * ident.primary_nrmse:.3g} %; design_tau = {_design_rule(ident)}."]
-        if _significant_delay(ident):
-            notes.append(f"The identified delay ({ident.loop.delay_s:.4g} s) is not part of the simulated plant; "
-                         "it is in design_tau only.")
-        if ident.loop.order == 1:
-            notes.append("plant_order = 1: wn and zeta are unused (kept from the base machine).")
-        text = machine_toml(machine, "\n".join(notes))
-        # Prove the file loads before writing it, so --toml never leaves a file `run` refuses.
-        Machine.from_toml_text(text, name=Path(args.toml).stem, source=args.toml)
-
-        def write(tmp):
-            with open(tmp, "w", encoding="utf-8") as fh:
-                fh.write(text)
-
-        write_atomic(args.toml, write)
-        print(f"wrote    {args.toml} (axes {machine.axis_names})", file=sys.stdout)
-        if _significant_delay(ident):
-            print(f"warning: the machine model has no dead time: {args.toml} carries the delay in design_tau only",
-                  file=sys.stdout)
+        _write_machine(args, ident, base, letters)
     if args.plot:
         from ..identify.plot import plot_identification
 
         plot_identification(args.plot, ident)
     return 0
+
+
+def _write_machine(args, ident, base, letters) -> None:
+    """--toml: all axes (--axes) or one axis of the base (--axis) carry the identified model."""
+    from ..identify.machine_file import DEFAULT_BASE, machine_toml, machine_with_axes, machine_with_axis_replaced
+    from ..machine import Machine
+    from ..output import write_atomic
+
+    source = Path(args.data).name
+    what = f"{'second' if ident.loop.order == 2 else 'first'}-order velocity loop identified from {source}"
+    if args.axis:
+        note = f"axis {args.axis} identified from {source}"
+        machine = machine_with_axis_replaced(ident, args.axis, base,
+                                             description=f"{base.description}; {note}" if base.description else note)
+        header = f"{base.name} with axis {args.axis}'s {what}"
+    else:
+        machine = machine_with_axes(ident, letters, base, description=f"axes {letters}: {what}")
+        header = f"Axes {letters}: {what}; other fields from {DEFAULT_BASE}"
+    notes = [f"Written by contourlab identify: {header}.",
+             f"NRMSE {100 * ident.primary_nrmse:.3g} %; design_tau = {_design_rule(ident)}."]
+    if _significant_delay(ident):
+        notes.append(f"The identified delay ({ident.loop.delay_s:.4g} s) is not part of the simulated plant; "
+                     "it is in design_tau only.")
+    if ident.loop.order == 1:
+        notes.append("plant_order = 1: wn and zeta are unused (kept from the base machine).")
+    text = machine_toml(machine, "\n".join(notes))
+    # Prove the file loads before writing it, so --toml never leaves a file `run` refuses.
+    Machine.from_toml_text(text, name=Path(args.toml).stem, source=args.toml)
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+
+    write_atomic(args.toml, write)
+    print(f"wrote    {args.toml} (axes {machine.axis_names})", file=sys.stdout)
+    if _significant_delay(ident):
+        print(f"warning: the machine model has no dead time: {args.toml} carries the delay in design_tau only",
+              file=sys.stdout)
 
 
 def _design_rule(ident) -> str:
@@ -212,13 +220,14 @@ def _print(ident, stream) -> None:
         row("tau", est["tau"], f"{loop.tau:.5g} s")
     if "delay_s" in est:
         e = est["delay_s"]
-        print(f"{'delay':<8} {f'{loop.delay_s:.4g} s':<22} +- {e.sd:.2g} s  ({loop.delay_s / m.sample_period_s:.3g} samples)",
-              file=stream)
+        samples = loop.delay_s / m.sample_period_s
+        print(f"{'delay':<8} {f'{loop.delay_s:.4g} s':<22} +- {e.sd:.2g} s  ({samples:.3g} samples)", file=stream)
     e = est["design_tau"]
     print(f"design   tau {ident.design_tau:.5g} s +- {e.sd:.2g}, kv {ident.design_kv:.6g} (mm/s)/V  "
           f"(first-order model for the controller: tau = {_design_rule(ident)})", file=stream)
     for name, value in ident.nrmse.items():
         unit = "mm" if name == "position" else "mm/s"
-        print(f"fit      {name} NRMSE {100 * value:.3g} %, residual {ident.residual_rms[name]:.3g} {unit} rms", file=stream)
+        rms = ident.residual_rms[name]
+        print(f"fit      {name} NRMSE {100 * value:.3g} %, residual {rms:.3g} {unit} rms", file=stream)
     for w in ident.warnings:
         print(f"warning: {w}", file=stream)

@@ -139,7 +139,8 @@ class Identification:
             "design_kv": self.design_kv,
             "nrmse": self.primary_nrmse,
             "nrmse_by_output": dict(self.nrmse),
-            "residual_rms": {("position_mm" if k == "position" else "velocity_mm_s"): v for k, v in self.residual_rms.items()},
+            "residual_rms": {("position_mm" if k == "position" else "velocity_mm_s"): v
+                             for k, v in self.residual_rms.items()},
             "uncertainty": {k: {"sd": e.sd, "rel_pct": e.rel_pct} for k, e in self.estimates.items()},
             "warnings": list(self.warnings),
         }

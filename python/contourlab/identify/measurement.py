@@ -219,10 +219,10 @@ def parse_csv_text(text: str, name: str = "<data>", columns=None) -> Measurement
         for key, i in index.items():
             cell = cells[i]
             x = _number(cell.text, delimiter)
-            if x is None:
-                raise MeasurementError(f"{_label(key, index, header)}: {cell.text!r} is not a number", name, line_no, cell.column)
-            if not math.isfinite(x):
-                raise MeasurementError(f"{_label(key, index, header)}: {cell.text!r} is not a finite number", name, line_no, cell.column)
+            if x is None or not math.isfinite(x):
+                what = "a number" if x is None else "a finite number"
+                raise MeasurementError(f"{_label(key, index, header)}: {cell.text!r} is not {what}", name, line_no,
+                                       cell.column)
             values[key][r] = x
     line_numbers = np.array([n for n, _ in rows], dtype=np.int64)
     for key in values:
@@ -234,10 +234,10 @@ def parse_csv_text(text: str, name: str = "<data>", columns=None) -> Measurement
         bad = np.flatnonzero(~(dt > 0))
         if bad.size:
             k = int(bad[0]) + 1
-            cells = _split(rows[k][1], delimiter)
-            raise MeasurementError(f"{_label('time', index, header)} does not increase: {cells[index['time']].text} "
-                                   f"after {_split(rows[k - 1][1], delimiter)[index['time']].text} on line {line_numbers[k - 1]}",
-                                   name, int(line_numbers[k]), cells[index["time"]].column)
+            cell = _split(rows[k][1], delimiter)[index["time"]]
+            before = _split(rows[k - 1][1], delimiter)[index["time"]]
+            raise MeasurementError(f"{_label('time', index, header)} does not increase: {cell.text} after {before.text} "
+                                   f"on line {line_numbers[k - 1]}", name, int(line_numbers[k]), cell.column)
     if t.size < MIN_SAMPLES:
         end = len(lines) + 1
         raise MeasurementError(f"only {t.size} samples; identification needs at least {MIN_SAMPLES}", name, end, 1)
@@ -308,7 +308,8 @@ def _locate(columns, header, ncells, name, line_no):
             continue
         if spec.number is not None:
             if spec.number > ncells:
-                raise MeasurementError(f"--columns {key}={spec.number}: the file has only {ncells} columns", name, line_no, 1)
+                raise MeasurementError(f"--columns {key}={spec.number}: the file has only {ncells} columns",
+                                       name, line_no, 1)
             index[key] = spec.number - 1
         else:
             if header is None:
