@@ -262,6 +262,12 @@ def _split(line: str, delimiter: str | None) -> list[_Cell]:
     """Cells of one line with their columns; double quotes may enclose a delimited cell."""
     if delimiter is None:
         return [_Cell(m.group(0).strip('"'), m.start() + 1) for m in re.finditer(r'"[^"]*"|\S+', line)]
+    if '"' not in line:
+        cells, start = [], 0
+        for text in line.split(delimiter):
+            cells.append(_cell(text, start))
+            start += len(text) + 1
+        return cells
     cells, start, i, quoted = [], 0, 0, False
     buf = []
     while i < len(line):
