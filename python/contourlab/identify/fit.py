@@ -25,8 +25,11 @@ functions at s = 0, kv wn^2 e^{-sd} / (s^2 + 2 zeta wn s + wn^2) = kv (1 - (2 ze
 + ...) and kv / (tau s + 1) = kv (1 - tau s + ...), so the two agree in gain and in the first
 moment. That is the choice that keeps what the controller relies on: the following error at
 constant feed (kv tau times the velocity command) and the phase at contouring frequencies,
-which lie far below wn. A least-squares fit of the first-order response instead would
-depend on the excitation (a chirp weights the resonance the first-order model cannot have).
+which lie far below wn. A least-squares fit of the first-order response instead depends on
+the data: on position it lands on the same tau (the tests check this), on velocity it gives
+more (for the paper's drive 0.21 ms from steps, 0.25 ms from a chirp that weights the
+resonance the first-order model cannot have, against 2 zeta / wn = 0.18 ms). The paper's
+0.3 ms was fitted to its measured, higher-order response and does not follow from eq. 22.
 """
 
 from __future__ import annotations
