@@ -17,6 +17,9 @@ def add_machine_options(parser: argparse.ArgumentParser) -> None:
                         help="machine preset (%s) or TOML file (default: mill-xyz)" % ", ".join(Machine.preset_names()))
     parser.add_argument("--start", default=None, metavar="X,Y[,Z]",
                         help="where the axes start, at rest, mm (default: 0,0,0)")
+    from .program_options import add_program_options
+
+    add_program_options(parser)
 
 
 def add_tuning_options(parser: argparse.ArgumentParser) -> None:

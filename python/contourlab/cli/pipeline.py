@@ -145,7 +145,9 @@ def load_and_plan(args):
 
     check_output_paths(args)
     machine = Machine.load(args.machine)
-    program = parse_file(args.program, start=parse_start(getattr(args, "start", None)))
+    from .program_options import program_kwargs
+
+    program = parse_file(args.program, start=parse_start(getattr(args, "start", None)), **program_kwargs(args))
     planned = plan(program, machine)
     _register(args, planned)
     return planned

@@ -1,7 +1,7 @@
 """Options that say how to read a program: --subroutine-path and --tool-table.
 
-Used by ``check``; ``run`` and ``compare`` get them through :func:`add_program_options` and
-:func:`program_kwargs` too once their pipeline passes them on.
+Every command that reads a program (``check``, ``run``, ``compare``, ...) adds them with
+:func:`add_program_options` and passes them on with :func:`program_kwargs`.
 """
 
 from __future__ import annotations

@@ -37,17 +37,22 @@ def machine_toml(machine: Machine, comment: str = "") -> str:
     """
     lines = [f"# {c}".rstrip() for c in comment.splitlines()] if comment else []
     lines.append("[machine]")
+    # A field left at None is derived when the file is read (following-error limits, the
+    # end-point tolerance): it is written as a comment, so the reader derives it again.
     for f in dataclasses.fields(machine):
         if f.name in ("name", "axes"):
             continue
-        lines.append(f"{f.name} = {_value(getattr(machine, f.name), f.name)}")
+        value = getattr(machine, f.name)
+        lines.append(f"# {f.name}: derived" if value is None else f"{f.name} = {_value(value, f.name)}")
     for axis in machine.axes:
         lines.append("")
         lines.append(f"[axes.{axis.name}]")
         for f in dataclasses.fields(axis):
             if f.name == "name":
                 continue
-            lines.append(f"{f.name} = {_value(getattr(axis, f.name), f'axes.{axis.name}.{f.name}')}")
+            value = getattr(axis, f.name)
+            lines.append(f"# {f.name}: derived" if value is None
+                         else f"{f.name} = {_value(value, f'axes.{axis.name}.{f.name}')}")
     return "\n".join(lines) + "\n"
 
 
