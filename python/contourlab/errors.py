@@ -79,6 +79,10 @@ class DivergenceError(RunFault):
     """The state or the command left the sane bound: the controller is unstable on the machine."""
 
 
+class UnstableTuningError(RunFault):
+    """The RHC tuning is unstable on the machine by the linear closed-loop check: not simulated."""
+
+
 class FollowingErrorFault(RunFault):
     """An axis's following error passed its limit (LinuxCNC's FERROR / MIN_FERROR)."""
 

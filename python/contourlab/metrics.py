@@ -17,7 +17,9 @@ class Metrics:
     (G1-G3) only; ``contour_error_max_steady_mm`` is the largest contour error over the
     feed-move samples in the second half of the total feed-move time: the steady state the
     paper reports (0 when the program has no feed move). ``end_error_mm`` is how far from the
-    program's end point the tool settled.
+    program's end point the tool settled. ``spectral_radius`` is the rhc tuning's linear
+    closed-loop check on the machine (None for other controllers), and ``unstable`` marks a
+    run simulated with ``force`` although the check failed.
     """
 
     program: str
@@ -34,6 +36,8 @@ class Metrics:
     tracking_error_max_mm: float
     command_max_v: float
     end_error_mm: float = 0.0
+    spectral_radius: float | None = None
+    unstable: bool = False
 
     def to_dict(self) -> dict:
         """The JSON object of this run."""

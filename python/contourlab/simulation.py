@@ -16,7 +16,7 @@ import numpy as np
 
 from . import _core
 from .controllers import ControllerSpec, make_controller
-from .errors import DivergenceError, EndPointError, FollowingErrorFault, OptionError
+from .errors import DivergenceError, EndPointError, FollowingErrorFault, OptionError, UnstableTuningError
 from .metrics import Metrics, contour_statistics
 from .program import ARC_CCW, ARC_CW, LINE
 from .run_chunk import RunChunk
@@ -140,6 +140,7 @@ def simulate(
     on_chunk: Callable[[RunChunk], None] | None = None,
     chunk_steps: int = CHUNK_STEPS,
     settle_s: float | None = None,
+    force: bool = False,
 ) -> Run:
     """Simulate a planned program under a controller.
 
@@ -162,6 +163,9 @@ def simulate(
     settle_s : float, optional
         Time the run goes on after the program's last sample, the reference holding the end
         point, so lagging axes finish the path, s (default :func:`settle_time`).
+    force : bool
+        Simulate an rhc tuning that the closed-loop check finds unstable (the run's metrics
+        say ``unstable``) instead of refusing it.
 
     Returns
     -------
@@ -169,6 +173,9 @@ def simulate(
 
     Raises
     ------
+    UnstableTuningError
+        The rhc tuning is unstable on the machine (:func:`contourlab.tuning.stability`), checked
+        before simulating; not raised with ``force``.
     FollowingErrorFault
         An axis's following error passed its limit (the machine's FERROR / MIN_FERROR).
     DivergenceError
@@ -182,6 +189,7 @@ def simulate(
     spec = spec or ControllerSpec()
     machine = planned.machine
     program = planned.program
+    check = _check_stability(machine, spec, force)
     start = program.start[0] if len(program) else np.zeros(3)
     sim = _core.Simulation(machine.to_core(), planned.path, make_controller(spec), np.asarray(start, dtype=float))
     coords = machine.path_coordinates
@@ -255,9 +263,31 @@ def simulate(
         tracking_error_max_mm=acc.tracking_max,
         command_max_v=acc.command_max,
         end_error_mm=end_error,
+        spectral_radius=check.radius if check else None,
+        unstable=bool(check and not check.stable),
     )
     return Run(spec=spec, metrics=metrics, t=acc.t, contour_error=acc.contour_error, feed_move=acc.feed_move,
                axis_names=machine.axis_names, **acc.kept)
+
+
+def _check_stability(machine, spec, force: bool):
+    """The rhc tuning's closed-loop check (None for other controllers); refuses an unstable one."""
+    if spec.name != "rhc":
+        return None
+    from . import tuning
+
+    check = tuning.stability(machine, spec)
+    if check.stable or force:
+        return check
+    r = tuning.stable_effort_weight(machine, spec)
+    settings = spec.rhc_settings()
+    suggestion = (f"a stable choice with these Q, S, L and N is R >= {r:.3g} 1/V^2 (--r {r:.3g})" if np.isfinite(r)
+                  else "no effort weight makes it stable")
+    raise UnstableTuningError(
+        f"{spec.label} with Q = {settings.q:g}, S = {settings.s:g}, L = {settings.lag:g}, R = {settings.r:g}, "
+        f"N = {settings.horizon} is unstable on machine {machine.name!r}: the closed loop's spectral radius is "
+        f"{check.radius:.4g} (>= {tuning.STABILITY_LIMIT}) {check.direction(machine.axis_names)}; {suggestion}, "
+        "or lower --q/--s/--lag; --force simulates it anyway")
 
 
 def _end_error(position, program, machine) -> float:

@@ -18,14 +18,17 @@ saturation, friction, loads) are checked by simulating the paper programs.
 
 from __future__ import annotations
 
-import numpy as np
+import functools
+from dataclasses import dataclass
 
+import numpy as np
 import scipy.linalg
 
 from . import _core, rhc_numpy
 from .machine import Machine
 
-__all__ = ["true_plant", "rhc_gain", "closed_loop_matrix", "spectral_radius", "line_tangents"]
+__all__ = ["true_plant", "rhc_gain", "closed_loop_matrix", "spectral_radius", "line_tangents", "stability",
+           "stable_effort_weight", "Stability", "STABILITY_LIMIT"]
 
 
 def _settings(settings) -> "_core.RhcSettings":
@@ -106,17 +109,19 @@ def rhc_gain(machine: Machine, settings, tangent) -> np.ndarray:
     d_seq = np.zeros((horizon + 1, 2 * nq))
     if st.integral > 0:
         a_seq, b_seq, w_seq, c_seq, d_seq = rhc_numpy.augment_integral(a_seq, b, w_seq, c_seq, d_seq, machine.ts)
+    # u(k) = -G_0^-1 B^T (H_1 (A_0 x + w_0) + h_1): the state enters through H_1 alone, which
+    # the matrix half of the recursion gives (the reference terms do not affect stability).
     qw, sw = rhc_numpy.stage_weights(st.q, st.s, st.lag, nq, st.integral)
     r = st.r if st.r_axis is None else np.asarray(st.r_axis)
-    # The gain is the same at every state: read it off the recursion's u(k), column by column.
-    n = b_seq.shape[0]
-    u0 = rhc_numpy.rhc_input(a_seq, b_seq, w_seq, c_seq, d_seq, qw, sw, r, np.zeros(n))
-    k = np.empty((nq, n))
-    for j in range(n):
-        e = np.zeros(n)
-        e[j] = 1.0
-        k[:, j] = u0 - rhc_numpy.rhc_input(a_seq, b_seq, w_seq, c_seq, d_seq, qw, sw, r, e)
-    return k
+    rw = np.diag(np.broadcast_to(np.asarray(r, float), (nq,)))
+    c_seq = np.asarray(c_seq)
+    h = c_seq[horizon].T @ sw @ c_seq[horizon]
+    for i in range(horizon - 1, 0, -1):
+        a = np.asarray(a_seq[i])
+        hb = h @ b_seq
+        h = c_seq[i].T @ qw @ c_seq[i] + a.T @ (h - hb @ np.linalg.solve(rw + b_seq.T @ hb, hb.T)) @ a
+        h = 0.5 * (h + h.T)
+    return np.linalg.solve(rw + b_seq.T @ h @ b_seq, b_seq.T @ h @ np.asarray(a_seq[0]))
 
 
 def closed_loop_matrix(machine: Machine, settings, tangent) -> np.ndarray:
@@ -197,3 +202,96 @@ def spectral_radius(machine: Machine, settings=None, directions: int = 24, *, wo
         if rho > worst or where is None:
             worst, where = rho, t
     return (worst, where) if worst_tangent else worst
+
+
+#: A tuning counts as stable below this spectral radius: a loop at 0.999 or more would take
+#: thousands of steps to settle, and rounding in the analysis is far smaller than the margin.
+STABILITY_LIMIT = 0.999
+
+
+@dataclass(frozen=True)
+class Stability:
+    """The verdict of the linear closed-loop check of an RHC tuning on a machine.
+
+    Attributes
+    ----------
+    radius : float
+        Worst spectral radius over the directions tried.
+    tangent : tuple of float
+        The direction it was found at (all zeros: the standing machine).
+    stable : bool
+        radius < :data:`STABILITY_LIMIT`.
+    """
+
+    radius: float
+    tangent: tuple
+    stable: bool
+
+    def direction(self, axis_names: str) -> str:
+        """The worst direction in words, e.g. ``along Y`` or ``along (0.5, 0.87, 0)``."""
+        t = np.asarray(self.tangent)
+        if not np.any(t):
+            return "with the machine standing"
+        if np.count_nonzero(np.abs(t) > 1e-12) == 1:
+            return f"along {axis_names[int(np.argmax(np.abs(t)))]}"
+        return "along (" + ", ".join(f"{x:.2g}" for x in t) + ")"
+
+
+@functools.lru_cache(maxsize=256)
+def _stability(machine: Machine, settings_key: tuple) -> Stability:
+    st = _core.RhcSettings(**dict(settings_key))
+    radius, tangent = spectral_radius(machine, st, worst_tangent=True)
+    return Stability(radius, tuple(float(x) for x in tangent), radius < STABILITY_LIMIT)
+
+
+def _key(st: "_core.RhcSettings") -> tuple:
+    fields = {k: getattr(st, k) for k in ("horizon", "q", "s", "lag", "r", "integral")}
+    if st.r_axis is not None:
+        fields["r_axis"] = tuple(float(x) for x in st.r_axis)
+    return tuple(sorted(fields.items()))
+
+
+def stability(machine: Machine, settings=None) -> Stability:
+    """The closed-loop check of a tuning on a machine (cached: runs share it).
+
+    Parameters
+    ----------
+    machine : Machine
+    settings : ControllerSpec (rhc), _core.RhcSettings or None (the defaults)
+    """
+    return _stability(machine, _key(_settings(settings)))
+
+
+def stable_effort_weight(machine: Machine, settings=None, limit: float = STABILITY_LIMIT) -> float:
+    """The smallest effort weight R (1/V^2, one on every axis) that makes the tuning stable with
+    its other weights and horizon, to 10 %: a concrete suggestion for an unstable tuning.
+    More effort weight makes the correction gentler, down to the P loops alone (R -> inf), which
+    are stable on every valid machine.
+
+    Returns
+    -------
+    float, or inf when even a very large R does not help (the P loops alone are unstable).
+    """
+    st = _settings(settings)
+
+    def radius(r):
+        trial = _core.RhcSettings(**dict(_key(st)))
+        trial.r = r
+        trial.r_axis = None
+        return spectral_radius(machine, trial)
+
+    hi = max(st.r, 1e-9)
+    for _ in range(40):
+        if radius(hi) < limit:
+            break
+        hi *= 10.0
+    else:
+        return float("inf")
+    lo = hi / 10.0
+    while hi / lo > 1.1:
+        mid = np.sqrt(lo * hi)
+        if radius(mid) < limit:
+            hi = mid
+        else:
+            lo = mid
+    return float(hi)

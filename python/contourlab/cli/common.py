@@ -42,6 +42,9 @@ def add_tuning_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--integral", type=float, default=None, metavar="W",
                    help="integral-action weight on the integrated contour error, 1/(mm^2 s^2) "
                    f"(default off; {SUGGESTED_INTEGRAL:g} is stable on every preset)")
+    g.add_argument("--force", action="store_true",
+                   help="simulate an rhc tuning the closed-loop stability check finds unstable (the outputs "
+                   "say unstable) instead of refusing it")
     g.add_argument("--feedforward", choices=("on", "off"), default=None,
                    help="base loop under the rhc: P plus velocity feedforward (on) or P alone, the paper's "
                    f"(off) (default {'on' if d.feedforward else 'off'})")

@@ -153,7 +153,7 @@ def load_and_plan(args):
     return planned
 
 
-def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None):
+def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None, force: bool = False):
     """simulate() with a progress bar on stderr for long runs, streaming into a recording.
 
     Parameters
@@ -165,6 +165,8 @@ def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None):
     recording : contourlab.recording.Recording, optional
         Stream the run into it. By default, the ``--rrd`` of the command whose
         :func:`load_and_plan` made ``planned`` (if any).
+    force : bool
+        Simulate an unstable rhc tuning anyway (``--force``).
 
     Returns
     -------
@@ -185,7 +187,7 @@ def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None):
     on_chunk = recording.chunk_logger(spec) if recording is not None else None
     bar = ProgressBar(f"{spec.label:>14}")
     try:
-        run = simulate(planned, spec, keep=keep, progress=bar, on_chunk=on_chunk)
+        run = simulate(planned, spec, keep=keep, progress=bar, on_chunk=on_chunk, force=force)
         if recording is not None:
             recording.log_metrics(spec, run.metrics)
         return run
@@ -230,7 +232,8 @@ def simulate_runs(args, planned, specs, keep: bool = True) -> list:
     try:
         recording = command.open_recording(specs)
         for spec in specs:
-            runs.append(simulate_with_progress(planned, spec, keep=keep, recording=recording))
+            runs.append(simulate_with_progress(planned, spec, keep=keep, recording=recording,
+                                               force=bool(getattr(args, "force", False))))
     except BaseException:
         _close_quietly(command)
         raise

@@ -31,7 +31,7 @@ def main(args) -> int:
     # Per-step arrays are kept only when an output needs them: a program of millions of
     # blocks would otherwise hold hundreds of MB of them.
     keep = bool(getattr(args, "npz", None) or getattr(args, "plot", None))
-    run = simulate_with_progress(planned, spec, keep=keep)
+    run = simulate_with_progress(planned, spec, keep=keep, force=args.force)
     print_summary(planned, [run], sys.stdout)
     write_run_outputs(args, planned, [run])
     return 0
