@@ -380,11 +380,25 @@ def test_spectral_radius_predicts_divergence_in_simulation():
     from contourlab.errors import RunFault
     from contourlab.tuning import spectral_radius
 
+    from contourlab.errors import UnstableTuningError
+    from contourlab.simulation import simulate
+
     m = Machine.preset("paper-xy-mismatch")
     unstable = ControllerSpec("rhc", "foot", q=1e4, s=1e4, r=1.0)
     assert spectral_radius(m, unstable) > 1.05
+    planned = planner.plan(line_program(), m)
+    with pytest.raises(UnstableTuningError, match="spectral radius"):
+        simulate(planned, unstable)
+    # Forced, the run itself goes wrong: the analysis was right.
     with pytest.raises(RunFault, match="t = "):
-        run(line_program(), m, unstable)
+        simulate(planned, unstable, force=True)
+    # And the weight it suggests is stable in the analysis and runs.
+    from contourlab.tuning import stable_effort_weight
+
+    r = stable_effort_weight(m, unstable)
+    fixed = ControllerSpec("rhc", "foot", q=1e4, s=1e4, r=r)
+    assert spectral_radius(m, fixed) < 0.999
+    assert simulate(planned, fixed).metrics.contour_error_max_steady_mm < 0.1
 
 
 @pytest.mark.parametrize("preset", ["mill-xyz", "paper-xy-realistic"])
@@ -412,8 +426,14 @@ def test_an_unstable_tuning_exits_1_with_one_line_and_writes_no_json(tmp_path, c
     lines = [ln for ln in captured.err.splitlines() if ln.strip()]
     assert len(lines) == 1, captured.err
     msg = lines[0]
-    assert "t = " in msg and "line 7" in msg  # when, and where in the program
+    assert "unstable" in msg and "spectral radius" in msg
     assert "--r" in msg  # what to change
+    assert not out.exists()
+    # Forced, it simulates and faults: when, and where in the program.
+    code = main(["run", str(program), "--machine", "paper-xy-mismatch", "--r", "1e-4", "--force", "--json", str(out)])
+    msg = capsys.readouterr().err.strip()
+    assert code == 1 and "\n" not in msg
+    assert "t = " in msg and "line 7" in msg
     assert not out.exists()
     # The same program with the defaults runs and writes its metrics.
     assert main(["run", str(program), "--machine", "paper-xy-mismatch", "--json", str(out)]) == 0
