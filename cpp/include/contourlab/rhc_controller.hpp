@@ -45,7 +45,7 @@ struct RhcSettings {
     int horizon = 20;       ///< N, control steps (1 .. kMaxHorizon)
     double q = 1000.0;      ///< stage contour-error weight Q, 1/mm^2 (>= 0)
     double s = 1000.0;      ///< terminal contour-error weight S, 1/mm^2 (>= 0)
-    double lag = 100.0;     ///< lag (tangential) error weight L, stage and terminal, 1/mm^2 (>= 0)
+    double lag = 300.0;     ///< lag (tangential) error weight L, stage and terminal, 1/mm^2 (>= 0)
     double r = 1.0;         ///< control-effort weight R, 1/V^2 (> 0), every axis
     AxisVector r_axis;      ///< per-axis R, 1/V^2 (empty: r on every axis)
     ContourEstimator estimator = ContourEstimator::foot;

@@ -12,7 +12,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ("run", "compare", "check", "paper", "bench", "identify")
+COMMANDS = ("run", "compare", "check", "survey", "paper", "bench", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

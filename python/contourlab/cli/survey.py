@@ -1,0 +1,126 @@
+"""``contourlab survey PROGRAMS...``: many programs under several controllers, one table and a
+summary, on a local process pool."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+
+from ..errors import OptionError
+from .common import add_machine_options, add_tuning_options, check_tuning_applies
+from .program_options import program_kwargs
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "survey",
+        help="run many programs under several controllers and summarise who wins",
+        description="Run every program (files, or directories of .ngc/.nc/.gcode/.tap files) under each "
+        "controller on a local process pool, print one table of max contour error per program and "
+        "controller, and a summary: programs each controller wins, its worst and median ratio to the best, "
+        "and the runs that faulted (following error, divergence, end point, unstable tuning) or could not "
+        "be read. --json and --csv save every run's metrics.",
+    )
+    p.add_argument("programs", nargs="+", metavar="PROGRAM", help="G-code files or directories of them")
+    add_machine_options(p)
+    p.add_argument("--controllers", default="p,pff,rhc", metavar="LIST",
+                   help="comma-separated controllers, as for compare (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes (default: the CPUs this process may use)")
+    add_tuning_options(p)
+    g = p.add_argument_group("outputs")
+    g.add_argument("--json", metavar="FILE", help="save every run and the summary as JSON")
+    g.add_argument("--csv", metavar="FILE", help="save every run as a CSV row")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from ..output import write_atomic, write_json
+    from ..survey import expand_programs, summary, survey
+    from .compare import parse_controllers
+
+    if args.start is not None:
+        raise OptionError("--start: survey starts every program at its own first point; use run or compare")
+    if args.workers is not None and args.workers < 1:
+        raise OptionError(f"--workers {args.workers}: must be at least 1")
+    specs = parse_controllers(args.controllers, args)
+    check_tuning_applies([s.name for s in specs], args)
+    try:
+        programs = expand_programs(args.programs)
+    except FileNotFoundError as exc:
+        raise OptionError(f"{exc.args[0]}: no such file or directory") from None
+    if not programs:
+        raise OptionError("no G-code programs found in " + ", ".join(args.programs))
+    from ..machine import Machine
+
+    Machine.load(args.machine)  # a bad machine fails here, once, not in every worker
+
+    def progress(done, total, program):
+        print(f"survey: [{done}/{total}] {program}", file=sys.stderr, flush=True)
+
+    result = survey(programs, specs, args.machine, workers=args.workers, read_options=program_kwargs(args),
+                    force=args.force, progress=progress if len(programs) > 1 else None)
+    print(survey_table(result))
+    print()
+    print(summary_table(result))
+    rows = [r.to_dict() for r in result.rows]
+    if args.json:
+        write_json(args.json, {"machine": result.machine, "controllers": result.controllers, "runs": rows,
+                               "summary": [s.__dict__ for s in summary(result)]})
+    if args.csv:
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+        def write(tmp):
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(buf.getvalue())
+
+        write_atomic(args.csv, write)
+    return 0
+
+
+def _cell(result, program, controller) -> str:
+    row = next(r for r in result.rows if r.program == program and r.controller == controller)
+    if row.status != "ok":
+        return row.status
+    return f"{row.metrics['contour_error_max_mm']:.3g}"
+
+
+def survey_table(result) -> str:
+    """Max contour error (mm) per program and controller, the best one named."""
+    headers = ["program"] + result.controllers + ["best"]
+    body = []
+    for prog in result.programs:
+        vals = {c: result.value(prog, c) for c in result.controllers}
+        finite = {c: v for c, v in vals.items() if math.isfinite(v)}
+        best = min(finite, key=finite.get) if finite else "-"
+        body.append([prog] + [_cell(result, prog, c) for c in result.controllers] + [best])
+    return _grid(f"max contour error, mm, on machine {result.machine}", headers, body)
+
+
+def summary_table(result) -> str:
+    """Per controller: finished, wins, worst and median ratio to the best, faults."""
+    from ..survey import summary
+
+    headers = ["controller", "finished", "wins", "worst/best", "median/best", "faults", "worst on"]
+    body = [[s.controller, str(s.finished), str(s.wins), f"{s.worst_ratio:.3g}", f"{s.median_ratio:.3g}",
+             str(s.faults), s.worst_program] for s in summary(result)]
+    text = _grid(f"summary over {len(result.programs)} programs", headers, body)
+    failed = [r for r in result.rows if r.status != "ok"]
+    if failed:
+        text += "\nfailed runs:\n" + "\n".join(f"  {r.program} under {r.controller}: {r.message}" for r in failed)
+    return text
+
+
+def _grid(title, headers, body) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(headers)]
+    left = {0, len(headers) - 1}
+
+    def line(cells):
+        return "  ".join(c.ljust(w) if i in left else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
+    return "\n".join([title, line(headers), line(["-" * w for w in widths])] + [line(r) for r in body])
