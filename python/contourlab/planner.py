@@ -50,6 +50,15 @@ from .program import ARC_CCW, ARC_CW, AXIS_NAMES, DWELL, LINE, RAPID, STOP, Prog
 CENTRIPETAL_SHARE = 0.8
 TANGENTIAL_SHARE = 0.6
 
+#: Least share of its path acceleration a block keeps when it crosses a corner without coasting;
+#: the rest of each axis's limit is left to the corner's velocity step (see the docstring).
+MIN_TANGENTIAL_SHARE = 0.5
+#: A block coasts one control period at a corner (when it is long enough) rather than keep
+#: less than this share of its acceleration for crossing the corner while speeding up.
+COAST_BELOW_SHARE = 0.8
+#: A block coasts at its corners only if it is this many times longer than the coasts.
+COAST_ROOM = 2.0
+
 _BISECTION_STEPS = 60  # halves a bracket below 1e-18 of its width: exact in float64
 _CHUNK_BLOCKS = 1 << 18  # blocks per vectorised batch in planning: bounds temporaries
 
@@ -105,6 +114,8 @@ class _Runs:
     t_cruise: np.ndarray  # (r,) cruise duration, s
     t_down: np.ndarray  # (r,) ramp-down duration, s
     start: np.ndarray  # (r,) start time, s
+    hold0: np.ndarray  # (r,) coast at v0 before the ramp up, s
+    hold1: np.ndarray  # (r,) coast at v1 after the ramp down, s
     block_index: np.ndarray  # (m,) int32 program block index of each moving block
     # S-curve plans only (None with trapezoids, whose runs are single blocks):
     cumulative: Optional[np.ndarray] = None  # (m,) path length before each moving block, mm
@@ -113,7 +124,12 @@ class _Runs:
 
     @property
     def duration(self) -> np.ndarray:
-        return self.t_up + self.t_cruise + self.t_down
+        return self.hold0 + self.t_up + self.t_cruise + self.t_down + self.hold1
+
+    def profile(self, r):
+        """Profile columns of runs r, in the argument order of :func:`_evaluate_runs`."""
+        return (self.v0[r], self.vp[r], self.v1[r], self.accel[r], self.jerk[r],
+                self.t_up[r], self.t_cruise[r], self.t_down[r], self.hold0[r], self.hold1[r])
 
 
 @dataclass
@@ -265,16 +281,14 @@ class PlannedPath:
                 interior = np.flatnonzero(~runs.anchor[1:m]) + 1  # junctions inside runs
                 if interior.size:
                     rj = r[interior]
-                    tj, vj = _time_at_distance(
-                        runs.block_offset[interior], runs.v0[rj], runs.vp[rj], runs.v1[rj],
-                        runs.accel[rj], runs.jerk[rj], runs.t_up[rj], runs.t_cruise[rj], runs.t_down[rj],
-                    )
+                    tj, vj = _run_time_at_distance(runs.block_offset[interior], *runs.profile(rj))
                     tau0[interior], v_in[interior] = tj, vj
                     tau1[interior - 1], v_out[interior - 1] = tj, vj
             tau1[last] = run_duration
             # A run's speed rises, holds, then falls: a block spanning the end of the ramp up
             # or part of the cruise reaches the run's peak, any other peaks at one of its ends.
-            spans_peak = (tau0 <= runs.t_up[r] + runs.t_cruise[r]) & (tau1 >= runs.t_up[r])
+            up_end = runs.hold0[r] + runs.t_up[r]
+            spans_peak = (tau0 <= up_end + runs.t_cruise[r]) & (tau1 >= up_end)
             peak[idx] = np.where(spans_peak, runs.vp[r], np.maximum(v_in, v_out))
             entry[idx], exit_[idx] = v_in, v_out
             block_start[idx] = runs.start[r] + tau0
@@ -363,10 +377,7 @@ class PlannedPath:
         if moving.size:
             r = run[~dwelling]
             tau = t[moving] - units.start[u[~dwelling]]
-            s, v = _evaluate_profiles(
-                tau, runs.v0[r], runs.vp[r], runs.v1[r], runs.accel[r], runs.jerk[r],
-                runs.t_up[r], runs.t_cruise[r], runs.t_down[r],
-            )
+            s, v = _evaluate_runs(tau, *runs.profile(r))
             j = runs.first[r].astype(np.int64)  # moving-block index of each sample
             if runs.anchor is not None:
                 multi = runs.count[r] > 1
@@ -434,20 +445,29 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     m = idx.shape[0]
     L = length[idx]
     scurve = machine.profile == "scurve"
-    cap, accel, jerk = _block_limits(program, machine, path, idx, length, is_arc, programmed[idx], scurve)
+    cap, accel, jerk, tw, cenw = _block_limits(program, machine, path, idx, length, is_arc, programmed[idx], scurve)
     del programmed
-    limit = _junction_limits(program, machine, path, idx, length, cap)
-    # The exact look-ahead of constant-acceleration profiles: with trapezoids it is the plan,
-    # with S-curves it tells which junction limits the motion actually reaches.
-    v_trap = _look_ahead_trapezoid(limit, L, accel)
+    corners = _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw)
+    del tw, cenw
+    limit = corners.limit
+    accel = accel * corners.share
+    # The look-ahead sees each block without the stretches it coasts through at its corners.
+    free_len = np.maximum(L - corners.reserve_in - corners.reserve_out, 0.0)
+    v_trap = _look_ahead_trapezoid(limit, free_len, accel)
     scurve = scurve and m > 0 and bool(np.isfinite(jerk).any())
 
     if scurve:
-        anchor = _run_boundaries(limit, v_trap, cap)
-        del v_trap
+        # Runs end where the motion reaches a junction's limit, judged on the whole block
+        # lengths (an upper bound of any profile inside a run, coasts or not), and at coasts.
+        reserved = corners.reserve_in.any() or corners.reserve_out.any()
+        v_env = _look_ahead_trapezoid(limit, L, accel) if reserved else v_trap
+        anchor = _run_boundaries(limit, v_env, cap)
+        del v_trap, v_env
+        anchor[1:m] |= corners.coast_out[:-1] | corners.coast_in[1:]
         bounds = np.flatnonzero(anchor)
         first = bounds[:-1]
         count = np.diff(bounds)
+        last = bounds[1:] - 1
         run_len = np.add.reduceat(L, first)
         # Inside a run the profile must respect every block's limits: take the tightest.
         run_cap = np.minimum.reduceat(cap, first)
@@ -456,7 +476,10 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         v_bound = limit[bounds]
         v_bound[:-1] = np.minimum(v_bound[:-1], run_cap)
         v_bound[1:] = np.minimum(v_bound[1:], run_cap)
-        v_bound = _look_ahead_scurve(v_bound, run_len, run_acc, run_jerk)
+        run_free = np.maximum(run_len - corners.reserve_in[first] - corners.reserve_out[last], 0.0)
+        v_bound = _look_ahead_scurve(v_bound, run_free, run_acc, run_jerk)
+        del run_free
+        coast0, coast1 = corners.coast_in[first], corners.coast_out[last]
         cumulative = np.zeros(m)
         np.cumsum(L[:-1], out=cumulative[1:])
         block_offset = cumulative - np.repeat(cumulative[first], count)
@@ -468,12 +491,19 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         run_len, run_cap, run_acc, jerk = L, cap, accel, None
         run_jerk = np.broadcast_to(np.inf, (m,))
         v_bound = v_trap
-    del limit
+        coast0, coast1 = corners.coast_in, corners.coast_out
+    del limit, free_len, corners
     nr = first.shape[0]
     v0, v1 = v_bound[:-1].copy(), v_bound[1:].copy()
     del v_bound
-    vp, t_up, t_cruise, t_down = _profiles(run_len, v0, v1, run_cap, run_acc, run_jerk)
-    run_duration = t_up + t_cruise + t_down
+    # One period at constant speed at each coasting corner (none when the corner is crossed at rest).
+    hold0 = np.where(coast0 & (v0 > 0), machine.ts, 0.0)
+    hold1 = np.where(coast1 & (v1 > 0), machine.ts, 0.0)
+    del coast0, coast1
+    ramp_len = np.maximum(run_len - v0 * hold0 - v1 * hold1, 0.0)
+    vp, t_up, t_cruise, t_down = _profiles(ramp_len, v0, v1, run_cap, run_acc, run_jerk)
+    del ramp_len
+    run_duration = hold0 + t_up + t_cruise + t_down + hold1
 
     # Timeline: runs and dwells in program order (a dwell always separates runs).
     dwell_idx = np.flatnonzero(motion == DWELL).astype(np.int32)
@@ -500,6 +530,7 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     runs = _Runs(
         first=first.astype(np.int32), count=count.astype(np.int32), v0=v0, vp=vp, v1=v1,
         accel=run_acc, jerk=run_jerk, t_up=t_up, t_cruise=t_cruise, t_down=t_down, start=run_start,
+        hold0=hold0, hold1=hold1,
         block_index=idx, cumulative=cumulative, block_offset=block_offset, anchor=anchor,
     )
     units = _Units(start=unit_start, end=unit_end, run=unit_run, block=unit_block)
@@ -620,19 +651,28 @@ def _axis_limit(weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
 
 
 def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurve):
-    """Speed cap (mm/s), path acceleration (mm/s²) and jerk (mm/s³, None unless S-curve) of moving blocks."""
+    """Per-block limits of the moving blocks.
+
+    Returns ``cap`` (m,) speed cap, mm/s; ``accel`` (m,) path acceleration with the whole axis
+    limits, mm/s²; ``jerk`` (m,) path jerk, mm/s³ (None unless S-curve); ``tw`` (m, 3) each
+    axis's share of the path acceleration (|tangent component|, its worst case over an arc),
+    dimensionless; ``cenw`` (m, 3) each axis's centripetal acceleration per squared speed, the
+    worst case over the block, 1/mm (zero on lines).
+    """
     m = idx.shape[0]
     cap = np.empty(m)
     accel = np.empty(m)
     jerk = np.empty(m) if scurve else None
+    tw = np.empty((m, 3))
+    cenw = np.zeros((m, 3))
     for c0 in range(0, m, _CHUNK_BLOCKS):
         sl = slice(c0, min(c0 + _CHUNK_BLOCKS, m))
-        cap[sl], accel[sl], j = _block_limits_chunk(
+        cap[sl], accel[sl], j, tw[sl], cenw[sl] = _block_limits_chunk(
             program, machine, path, idx[sl], length, is_arc, programmed[sl], scurve
         )
         if scurve:
             jerk[sl] = j
-    return cap, accel, jerk
+    return cap, accel, jerk, tw, cenw
 
 
 def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed, scurve):
@@ -645,6 +685,7 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
     # Lines: the tangent is constant, each axis carries |t_i| of the path speed/accel/jerk.
     weights = np.abs(path.tangents(idx, np.zeros(m)))
     accel_weights = weights.copy()
+    cenw = np.zeros((m, 3))
     centripetal = np.full(m, np.inf)
     if arc.any():
         a_idx = idx[arc]
@@ -653,24 +694,44 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
         in_plane = np.arange(3)[None, :] != normal[:, None]
         rise = np.abs(program.end[a_idx, normal] - program.start[a_idx, normal])
         La = L[arc]
-        cos_pitch = np.sqrt(np.maximum(La * La - rise * rise, 0.0)) / La
-        sin_pitch = rise / La
+        rel_s = program.start[a_idx] - program.center[a_idx]
+        rel_e = program.end[a_idx] - program.center[a_idx]
+        rel_s[rows, normal] = 0.0
+        rel_e[rows, normal] = 0.0
+        r_s, r_e = np.linalg.norm(rel_s, axis=1), np.linalg.norm(rel_e, axis=1)
+        del rel_s, rel_e
+        r_min, r_max = np.minimum(r_s, r_e), np.maximum(r_s, r_e)
+        # The arc as p(phi) = (r(phi) cos phi, r(phi) sin phi, c phi), r = r_s + k phi: a
+        # spiral (k) helix (c), per radian of sweep. The sweep from the in-plane length is good
+        # to O(k²), which only enters the curvature at O(k²) itself.
+        plane_len = np.sqrt(np.maximum(La * La - rise * rise, 0.0))
+        sweep = plane_len / (0.5 * (r_min + r_max))
+        k = np.abs(r_e - r_s) / sweep
+        c = rise / sweep
+        speed2_min = r_min * r_min + k * k + c * c  # |p'(phi)|² at the smallest radius
         # Worst case over the arc: the tangent's in-plane part turns, so each plane axis may
-        # carry all of it (cos pitch); the normal axis carries the constant helix rise.
+        # carry all of it; the normal axis carries the helix rise, steepest at the small radius.
+        cos_pitch = np.sqrt((r_max * r_max + k * k) / (r_max * r_max + k * k + c * c))
+        sin_pitch = c / np.sqrt(speed2_min)
         w = np.where(in_plane, cos_pitch[:, None], 0.0)
         w[rows, normal] = sin_pitch
         weights[arc] = w
         wa = np.where(in_plane, cos_pitch[:, None] / TANGENTIAL_SHARE, 0.0)
         wa[rows, normal] = sin_pitch
         accel_weights[arc] = wa
-        # Smallest radius of the arc (a spiral's start and end radii differ a little).
-        rel_s = program.start[a_idx] - program.center[a_idx]
-        rel_e = program.end[a_idx] - program.center[a_idx]
-        rel_s[rows, normal] = 0.0
-        rel_e[rows, normal] = 0.0
-        radius = np.minimum(np.linalg.norm(rel_s, axis=1), np.linalg.norm(rel_e, axis=1))
+        # Curvature |p' x p''| / |p'|³ at the smallest radius (1/r on a circle, r/(r²+c²) on
+        # a helix): the centripetal acceleration is v² times it, on either plane axis at worst.
+        cross2 = 4.0 * c * c * k * k + c * c * r_min * r_min + (2.0 * k * k + r_min * r_min) ** 2
+        curvature = np.sqrt(cross2) / speed2_min**1.5
+        # A spiral helix also accelerates along the normal: z'' = -c v² r k / |p'|⁴.
+        normal_curv = np.minimum(c * k * r_max / (speed2_min * speed2_min), curvature)
+        cw = np.where(in_plane, curvature[:, None], 0.0)
+        cw[rows, normal] = normal_curv
+        cenw[arc] = cw
         plane_accel = np.where(in_plane, amax[None, :], np.inf).min(axis=1)
-        # v² / r <= share * a: the centripetal acceleration stays in its budget.
+        # v² * curvature <= share * a: the centripetal acceleration stays in its budget.
+        with np.errstate(divide="ignore"):
+            radius = 1.0 / curvature
         limit = np.sqrt(CENTRIPETAL_SHARE * plane_accel * radius)
         if scurve:
             # Uniform circular motion has jerk v³ / r²: keep it within the same share.
@@ -680,33 +741,203 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
     cap = np.minimum(np.minimum(programmed, _axis_limit(weights, vmax)), centripetal)
     accel = _axis_limit(accel_weights, amax)
     jerk = _axis_limit(accel_weights, jmax) if scurve else None
-    return cap, accel, jerk
+    # Each axis carries |t_i| of the tangential acceleration (an arc's worst case, as for speed).
+    return cap, accel, jerk, weights, cenw
 
 
-def _junction_limits(program, machine, path, idx, length, cap):
-    """Speed limit at every junction of consecutive moving blocks, mm/s, with rest at both ends.
+# --------------------------------------------------------------------------------------------
+# Corners
 
-    Returns ``(m + 1,)``: entry 0 is the program start, entry m the end (both zero), entry j
-    the junction between moving blocks j-1 and j. Zero-length moves between them are
-    transparent; a dwell or stop between them brings the machine to rest.
+
+@dataclass
+class _Corners:
+    """Junction speed limits and how each moving block makes room for its corners."""
+
+    limit: np.ndarray  # (m + 1,) speed limit at each junction (0: program ends, stops), mm/s
+    share: np.ndarray  # (m,) share of its path acceleration each block may use
+    coast_in: np.ndarray  # (m,) bool: the block coasts one period after its start
+    coast_out: np.ndarray  # (m,) bool: the block coasts one period before its end
+    reserve_in: np.ndarray  # (m,) path length set aside for the coast at the start, mm
+    reserve_out: np.ndarray  # (m,) path length set aside for the coast at the end, mm
+
+
+def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> _Corners:
+    """Speed limit at every junction of consecutive moving blocks, and each block's corner mode.
+
+    Implements the rule of the module docstring: grbl's junction deviation, the blocks' caps,
+    and the sampled direction change charged against its free time and the neighbouring
+    accelerations. Zero-length moves between blocks are transparent; a dwell or stop between
+    them brings the machine to rest.
     """
     m = idx.shape[0]
-    out = np.zeros(m + 1)
+    ts = machine.ts
+    out = _Corners(
+        limit=np.zeros(m + 1), share=np.ones(m), coast_in=np.zeros(m, bool), coast_out=np.zeros(m, bool),
+        reserve_in=np.zeros(m), reserve_out=np.zeros(m),
+    )
     if m < 2:
         return out
     amax = _axis_limits(machine, "max_acceleration")
+    L = length[idx]
+    steps = np.empty((m - 1, 3))  # |t_in - t_out| per axis: the velocity step per unit speed
+    v_hi = np.empty(m - 1)
     for c0 in range(0, m - 1, _CHUNK_BLOCKS):
         c1 = min(c0 + _CHUNK_BLOCKS, m - 1)
-        a, b = idx[c0:c1], idx[c0 + 1 : c1 + 1]  # the blocks before and after each junction
-        out[c0 + 1 : c1 + 1] = _junction_limits_chunk(machine, path, a, b, length, amax)
-    out[1:m] = np.minimum(out[1:m], np.minimum(cap[:-1], cap[1:]))
+        steps[c0:c1], v_hi[c0:c1] = _junction_geometry_chunk(
+            path, idx[c0:c1], idx[c0 + 1 : c1 + 1], length, amax, machine.junction_deviation
+        )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Coasting on both sides and nothing else within a period (the most a corner can
+        # get): v d_i / Ts + v² k_i <= a_i with k_i the arcs' centripetal weight, per axis.
+        d = steps / ts
+        k = np.maximum(cenw[:-1], cenw[1:])
+        coasting = 2.0 * amax / (d + np.sqrt(d * d + 4.0 * amax * k))
+        del d, k
+    limited = (steps > 0) & np.isfinite(amax)
+    coasting = np.where(limited, coasting, np.inf).min(axis=1)
+    np.minimum(v_hi, coasting, out=v_hi)
+    del coasting
+    np.minimum(v_hi, np.minimum(cap[:-1], cap[1:]), out=v_hi)
     halts = np.cumsum((program.motion == DWELL) | (program.motion == STOP))
-    stop = np.flatnonzero(halts[idx[1:]] != halts[idx[:-1]])
-    out[stop + 1] = 0.0
+    v_hi[halts[idx[1:]] != halts[idx[:-1]]] = 0.0
+    corner = np.flatnonzero(limited.any(axis=1) & (v_hi > 0))
+    del limited, halts
+    out.limit[1:m] = v_hi
+    if corner.size == 0:
+        return out
+
+    # How much of each neighbour's acceleration the corner leaves at its best speed.
+    before, after = _Sides(corner, L, cap, accel, tw, cenw, ts), _Sides(corner + 1, L, cap, accel, tw, cenw, ts)
+    step = steps[corner]
+    del steps
+    v = v_hi[corner]
+    free = _free_time(v, before, after, ts)
+    share_before = before.share_left(v, step, free, amax)
+    share_after = after.share_left(v, step, free, amax)
+    del free
+
+    # Per block: coast at a corner that would leave too little acceleration, if there is room.
+    share_in = np.ones(m)
+    share_out = np.ones(m)
+    is_in = np.zeros(m, bool)
+    is_out = np.zeros(m, bool)
+    share_in[corner + 1] = share_after
+    share_out[corner] = share_before
+    is_in[corner + 1] = True
+    is_out[corner] = True
+    v_in = np.zeros(m)
+    v_out = np.zeros(m)
+    v_in[1:] = v_hi
+    v_out[:-1] = v_hi
+    want_in = is_in & (share_in < COAST_BELOW_SHARE)
+    want_out = is_out & (share_out < COAST_BELOW_SHARE)
+    need = ts * (np.where(want_in, v_in, 0.0) + np.where(want_out, v_out, 0.0))
+    room = L >= COAST_ROOM * need
+    out.coast_in = want_in & room
+    out.coast_out = want_out & room
+    share = np.minimum(np.where(is_in & ~out.coast_in, share_in, 1.0), np.where(is_out & ~out.coast_out, share_out, 1.0))
+    out.share = np.clip(share, MIN_TANGENTIAL_SHARE, 1.0)
+    out.reserve_in = np.where(out.coast_in, ts * v_in, 0.0)
+    out.reserve_out = np.where(out.coast_out, ts * v_out, 0.0)
+    del share_in, share_out, is_in, is_out, v_in, v_out, want_in, want_out, need, room, share
+
+    # The limit with the modes chosen: the largest speed the rule allows, by bisection where
+    # the best speed does not pass (feasibility only falls with speed).
+    before.set_mode(out.share[corner] * accel[corner], out.coast_out[corner])
+    after.set_mode(out.share[corner + 1] * accel[corner + 1], out.coast_in[corner + 1])
+    ok = _corner_passes(v, step, before, after, amax, ts)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        sb, sa = before.subset(bad), after.subset(bad)
+        st = step[bad]
+        lo = np.zeros(bad.size)
+        hi = v[bad].copy()
+        for _ in range(_BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            passes = _corner_passes(mid, st, sb, sa, amax, ts)
+            lo = np.where(passes, mid, lo)
+            hi = np.where(passes, hi, mid)
+        v[bad] = lo
+    out.limit[corner + 1] = v
     return out
 
 
-def _junction_limits_chunk(machine, path, a, b, length, amax):
+class _Sides:
+    """One neighbour (the block before or after) of each of a set of corners, as columns."""
+
+    def __init__(self, blocks, L, cap, accel, tw, cenw, ts):
+        self.L, self.cap, self.accel = L[blocks], cap[blocks], accel[blocks]
+        self.tw, self.cenw = tw[blocks], cenw[blocks]
+        self.ts = ts
+        self.coasting = np.zeros(blocks.shape[0], dtype=bool)
+
+    def set_mode(self, accel, coasting):
+        self.accel = accel
+        self.coasting = coasting
+
+    def subset(self, sel):
+        other = object.__new__(_Sides)
+        for name in ("L", "cap", "accel", "tw", "cenw", "coasting"):
+            setattr(other, name, getattr(self, name)[sel])
+        other.ts = self.ts
+        return other
+
+    def top_speed(self, v):
+        """Highest speed anywhere on the block when the corner is crossed at v, mm/s."""
+        with np.errstate(invalid="ignore"):
+            return np.minimum(self.cap, np.sqrt(v * v + 2.0 * self.accel * self.L))
+
+    def duration(self, v):
+        """Lower bound of the block's duration, s: its coast, or its length at its top speed."""
+        with np.errstate(divide="ignore"):
+            t = self.L / self.top_speed(v)
+        return np.where(self.coasting, np.maximum(t, self.ts), t)
+
+    def tangential(self):
+        """(k, 3) tangential acceleration each axis may see near the corner, mm/s² (0 coasting)."""
+        with np.errstate(invalid="ignore"):
+            a = self.accel[:, None] * self.tw
+        a[self.tw == 0] = 0.0
+        a[self.coasting] = 0.0
+        return a
+
+    def centripetal(self, v):
+        """(k, 3) centripetal acceleration each axis may see within a period of the corner, mm/s²."""
+        near = np.where(self.coasting, v, np.minimum(self.cap, v + self.accel * self.ts))
+        return self.cenw * (near * near)[:, None]
+
+    def share_left(self, v, step, free, amax):
+        """Share of the block's path acceleration the corner at v leaves it (<= 1; < 0: none)."""
+        room = amax[None, :] - step * (v / free)[:, None] - self.centripetal(v)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tang = self.accel[:, None] * self.tw
+            r = room / tang
+        limited = (step > 0) & np.isfinite(amax)[None, :]
+        r = np.where(limited & (self.tw > 0), r, np.inf)
+        # An axis the block does not accelerate but the corner overloads: sharing cannot help.
+        r = np.where(limited & (self.tw == 0) & (room < 0), -np.inf, r)
+        return np.minimum(r.min(axis=1), 1.0)
+
+
+def _free_time(v, before, after, ts):
+    """phi: the time around each corner charged with its velocity step, s (see the docstring)."""
+    g = np.minimum(before.duration(v), after.duration(v))
+    w = np.minimum(ts, 0.5 * g)
+    return 2.0 * w * (1.0 - w / (2.0 * ts))
+
+
+def _corner_passes(v, step, before, after, amax, ts):
+    """Whether crossing each corner at v (mm/s) keeps every sampled axis acceleration in its limit."""
+    free = _free_time(v, before, after, ts)
+    near = np.maximum(before.tangential() + before.centripetal(v), after.tangential() + after.centripetal(v))
+    lhs = step * v[:, None]
+    rhs = (amax[None, :] - near) * free[:, None]
+    ok = (step == 0) | ~np.isfinite(amax)[None, :] | (lhs <= rhs)
+    return ok.all(axis=1)
+
+
+def _junction_geometry_chunk(path, a, b, length, amax, deviation):
+    """Per-axis |t_in - t_out| (k, 3) and grbl's junction-deviation speed (k,), mm/s."""
     t_out = path.tangents(a, length[a])
     t_in = path.tangents(b, np.zeros(b.shape[0]))
     cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
@@ -714,22 +945,17 @@ def _junction_limits_chunk(machine, path, a, b, length, amax):
     del t_in, t_out
     dn = np.linalg.norm(d, axis=1)
     s = np.sqrt(0.5 * (1.0 + cos_turn))  # cos(alpha / 2)
+    np.abs(d, out=d)
     with np.errstate(divide="ignore", invalid="ignore"):
         # Acceleration along the velocity change t_in - t_out, the axes' limits projected (grbl).
-        a_junction = _axis_limit(np.abs(d) / dn[:, None], amax)
+        a_junction = _axis_limit(d / dn[:, None], amax)
         # 1 - s written as (1 - cos alpha) / (2 (1 + s)) with 1 - cos alpha = |d|² / 2: no
         # cancellation for nearly straight junctions.
         one_minus_s = dn * dn / (4.0 * (1.0 + s))
-        v2 = a_junction * machine.junction_deviation * s / one_minus_s
-        # Short blocks turning by small angles approximate a curve of radius about
-        # L / alpha; junction deviation alone would let such a polyline run far above that
-        # curve's centripetal limit, so cap it as an arc of that radius is (as Marlin does).
-        alpha = 2.0 * np.arcsin(np.minimum(0.5 * dn, 1.0))
-        shorter = np.minimum(length[a], length[b])
-        v2 = np.minimum(v2, CENTRIPETAL_SHARE * a_junction * shorter / alpha)
+        v2 = a_junction * deviation * s / one_minus_s
     # Straight on (d = 0) or no acceleration limit (velocity steps allowed): not limited.
     v2 = np.where((dn == 0) | np.isinf(a_junction), np.inf, v2)
-    return np.sqrt(v2)
+    return d, np.sqrt(v2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -936,6 +1162,33 @@ def _evaluate_profiles(tau, v0, vp, v1, A, J, t1, tc, t2):
         s[down] = sd
         v[down] = vd
     return s, v
+
+
+def _evaluate_runs(tau, v0, vp, v1, A, J, t1, tc, t2, h0, h1):
+    """Arc length (mm) and speed (mm/s) tau s into each run: coast h0 at v0, profile, coast at v1."""
+    u = tau - h0
+    s, v = _evaluate_profiles(np.maximum(u, 0.0), v0, vp, v1, A, J, t1, tc, t2)
+    s += v0 * np.minimum(tau, h0)
+    past = u - (t1 + tc + t2)
+    s += v1 * np.clip(past, 0.0, h1)
+    v[u < 0] = v0[u < 0]
+    return s, v
+
+
+def _run_time_at_distance(s, v0, vp, v1, A, J, t1, tc, t2, h0, h1):
+    """Time (s) at which each run has covered s mm, and the speed (mm/s) there (coasts included)."""
+    d0 = v0 * h0
+    ramp_len = 0.5 * (v0 + vp) * t1 + vp * tc + 0.5 * (vp + v1) * t2
+    tau, v = _time_at_distance(np.clip(s - d0, 0.0, ramp_len), v0, vp, v1, A, J, t1, tc, t2)
+    tau = tau + h0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        early = s < d0
+        tau[early] = (s / v0)[early]
+        late = s > d0 + ramp_len
+        tau[late] = (h0 + t1 + tc + t2 + (s - d0 - ramp_len) / v1)[late]
+    v[early] = v0[early]
+    v[late] = v1[late]
+    return tau, v
 
 
 def _time_at_distance(s, v0, vp, v1, A, J, t1, tc, t2):
