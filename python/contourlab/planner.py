@@ -52,12 +52,12 @@ TANGENTIAL_SHARE = 0.6
 
 #: Least share of its path acceleration a block keeps when it crosses a corner without coasting;
 #: the rest of each axis's limit is left to the corner's velocity step (see the docstring).
-MIN_TANGENTIAL_SHARE = 0.5
+MIN_TANGENTIAL_SHARE = 0.25
 #: A block coasts one control period at a corner (when it is long enough) rather than keep
 #: less than this share of its acceleration for crossing the corner while speeding up.
 COAST_BELOW_SHARE = 0.8
-#: A block coasts at its corners only if it is this many times longer than the coasts.
-COAST_ROOM = 2.0
+#: A block coasts at its corners only if it is at least this many times longer than the coasts.
+COAST_ROOM = 1.0
 
 _BISECTION_STEPS = 60  # halves a bracket below 1e-18 of its width: exact in float64
 _CHUNK_BLOCKS = 1 << 18  # blocks per vectorised batch in planning: bounds temporaries
@@ -800,23 +800,40 @@ def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> 
     np.minimum(v_hi, np.minimum(cap[:-1], cap[1:]), out=v_hi)
     halts = np.cumsum((program.motion == DWELL) | (program.motion == STOP))
     v_hi[halts[idx[1:]] != halts[idx[:-1]]] = 0.0
-    corner = np.flatnonzero(limited.any(axis=1) & (v_hi > 0))
+    corner = limited.any(axis=1) & (v_hi > 0)
     del limited, halts
     out.limit[1:m] = v_hi
-    if corner.size == 0:
+    if not corner.any():
         return out
 
-    # How much of each neighbour's acceleration the corner leaves at its best speed.
-    before, after = _Sides(corner, L, cap, accel, tw, cenw, ts), _Sides(corner + 1, L, cap, accel, tw, cenw, ts)
+    # Stretches: the blocks between consecutive corners or rests, joined by straight-on
+    # junctions (no velocity step); a corner's free time is its neighbouring stretches'.
+    bounds = np.concatenate(([0], np.flatnonzero(corner | (v_hi == 0)) + 1, [m]))
+    corner = np.flatnonzero(corner)
+    first = bounds[:-1]
+    stretch_of = np.repeat(np.arange(first.shape[0]), np.diff(bounds))
+    with np.errstate(invalid="ignore"):
+        tang = accel[:, None] * tw
+    tang[tw == 0] = 0.0
+    stretches = _Stretches(
+        L=np.add.reduceat(L, first), cap=np.maximum.reduceat(cap, first),
+        accel=np.maximum.reduceat(accel, first), tang=np.maximum.reduceat(tang, first, axis=0),
+        cenw=np.maximum.reduceat(cenw, first, axis=0), ts=ts,
+    )
+    del tang
+    before = stretches.sides(stretch_of[corner])
+    after = stretches.sides(stretch_of[corner + 1])
     step = steps[corner]
     del steps
+
+    # How much of each neighbour's acceleration the corner leaves at its best speed.
     v = v_hi[corner]
     free = _free_time(v, before, after, ts)
     share_before = before.share_left(v, step, free, amax)
     share_after = after.share_left(v, step, free, amax)
     del free
 
-    # Per block: coast at a corner that would leave too little acceleration, if there is room.
+    # Coast at a corner that would leave too little acceleration, if the block has room.
     share_in = np.ones(m)
     share_out = np.ones(m)
     is_in = np.zeros(m, bool)
@@ -835,16 +852,21 @@ def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> 
     room = L >= COAST_ROOM * need
     out.coast_in = want_in & room
     out.coast_out = want_out & room
-    share = np.minimum(np.where(is_in & ~out.coast_in, share_in, 1.0), np.where(is_out & ~out.coast_out, share_out, 1.0))
-    out.share = np.clip(share, MIN_TANGENTIAL_SHARE, 1.0)
     out.reserve_in = np.where(out.coast_in, ts * v_in, 0.0)
     out.reserve_out = np.where(out.coast_out, ts * v_out, 0.0)
-    del share_in, share_out, is_in, is_out, v_in, v_out, want_in, want_out, need, room, share
+    # A stretch keeps the least share its corners without a coast leave it.
+    left = np.minimum(np.where(is_in & ~out.coast_in, share_in, 1.0), np.where(is_out & ~out.coast_out, share_out, 1.0))
+    del share_in, share_out, is_in, is_out, v_in, v_out, want_in, want_out, need, room
+    stretch_share = np.clip(np.minimum.reduceat(left, first), MIN_TANGENTIAL_SHARE, 1.0)
+    del left
+    out.share = stretch_share[stretch_of]
+    del stretch_of
 
     # The limit with the modes chosen: the largest speed the rule allows, by bisection where
     # the best speed does not pass (feasibility only falls with speed).
-    before.set_mode(out.share[corner] * accel[corner], out.coast_out[corner])
-    after.set_mode(out.share[corner + 1] * accel[corner + 1], out.coast_in[corner + 1])
+    stretches.share = stretch_share
+    before = stretches.sides(before.stretch, coasting=out.coast_out[corner])
+    after = stretches.sides(after.stretch, coasting=out.coast_in[corner + 1])
     ok = _corner_passes(v, step, before, after, amax, ts)
     bad = np.flatnonzero(~ok)
     if bad.size:
@@ -862,44 +884,61 @@ def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> 
     return out
 
 
+@dataclass
+class _Stretches:
+    """Blocks between consecutive corners, one entry each: the worst case over their blocks."""
+
+    L: np.ndarray  # (k,) length, mm
+    cap: np.ndarray  # (k,) highest speed cap, mm/s
+    accel: np.ndarray  # (k,) highest full path acceleration, mm/s²
+    tang: np.ndarray  # (k, 3) highest tangential acceleration per axis at full share, mm/s²
+    cenw: np.ndarray  # (k, 3) highest centripetal acceleration per axis per squared speed, 1/mm
+    ts: float
+    share: Optional[np.ndarray] = None  # (k,) share of the acceleration kept (None: all)
+
+    def sides(self, stretch, coasting=None):
+        """The stretches on one side of a set of corners; coasting: the adjacent block coasts."""
+        share = self.share[stretch] if self.share is not None else np.ones(stretch.shape[0])
+        return _Sides(
+            stretch=stretch, L=self.L[stretch], cap=self.cap[stretch], accel=share * self.accel[stretch],
+            tang=share[:, None] * self.tang[stretch], cenw=self.cenw[stretch], ts=self.ts,
+            coasting=coasting if coasting is not None else np.zeros(stretch.shape[0], dtype=bool),
+        )
+
+
+@dataclass
 class _Sides:
-    """One neighbour (the block before or after) of each of a set of corners, as columns."""
+    """One neighbouring stretch (before or after) of each of a set of corners, as columns."""
 
-    def __init__(self, blocks, L, cap, accel, tw, cenw, ts):
-        self.L, self.cap, self.accel = L[blocks], cap[blocks], accel[blocks]
-        self.tw, self.cenw = tw[blocks], cenw[blocks]
-        self.ts = ts
-        self.coasting = np.zeros(blocks.shape[0], dtype=bool)
-
-    def set_mode(self, accel, coasting):
-        self.accel = accel
-        self.coasting = coasting
+    stretch: np.ndarray
+    L: np.ndarray
+    cap: np.ndarray
+    accel: np.ndarray
+    tang: np.ndarray
+    cenw: np.ndarray
+    ts: float
+    coasting: np.ndarray
 
     def subset(self, sel):
-        other = object.__new__(_Sides)
-        for name in ("L", "cap", "accel", "tw", "cenw", "coasting"):
-            setattr(other, name, getattr(self, name)[sel])
-        other.ts = self.ts
-        return other
+        return _Sides(
+            stretch=self.stretch[sel], L=self.L[sel], cap=self.cap[sel], accel=self.accel[sel],
+            tang=self.tang[sel], cenw=self.cenw[sel], ts=self.ts, coasting=self.coasting[sel],
+        )
 
     def top_speed(self, v):
-        """Highest speed anywhere on the block when the corner is crossed at v, mm/s."""
+        """Highest speed anywhere on the stretch when the corner is crossed at v, mm/s."""
         with np.errstate(invalid="ignore"):
             return np.minimum(self.cap, np.sqrt(v * v + 2.0 * self.accel * self.L))
 
     def duration(self, v):
-        """Lower bound of the block's duration, s: its coast, or its length at its top speed."""
+        """Lower bound of the stretch's duration, s: its coast, or its length at its top speed."""
         with np.errstate(divide="ignore"):
             t = self.L / self.top_speed(v)
         return np.where(self.coasting, np.maximum(t, self.ts), t)
 
     def tangential(self):
         """(k, 3) tangential acceleration each axis may see near the corner, mm/s² (0 coasting)."""
-        with np.errstate(invalid="ignore"):
-            a = self.accel[:, None] * self.tw
-        a[self.tw == 0] = 0.0
-        a[self.coasting] = 0.0
-        return a
+        return np.where(self.coasting[:, None], 0.0, self.tang)
 
     def centripetal(self, v):
         """(k, 3) centripetal acceleration each axis may see within a period of the corner, mm/s²."""
@@ -907,15 +946,14 @@ class _Sides:
         return self.cenw * (near * near)[:, None]
 
     def share_left(self, v, step, free, amax):
-        """Share of the block's path acceleration the corner at v leaves it (<= 1; < 0: none)."""
+        """Share of the stretch's acceleration the corner at v leaves it (<= 1; < 0: none)."""
         room = amax[None, :] - step * (v / free)[:, None] - self.centripetal(v)
         with np.errstate(divide="ignore", invalid="ignore"):
-            tang = self.accel[:, None] * self.tw
-            r = room / tang
+            r = room / self.tang
         limited = (step > 0) & np.isfinite(amax)[None, :]
-        r = np.where(limited & (self.tw > 0), r, np.inf)
-        # An axis the block does not accelerate but the corner overloads: sharing cannot help.
-        r = np.where(limited & (self.tw == 0) & (room < 0), -np.inf, r)
+        r = np.where(limited & (self.tang > 0), r, np.inf)
+        # An axis the stretch does not accelerate but the corner overloads: sharing cannot help.
+        r = np.where(limited & (self.tang == 0) & (room < 0), -np.inf, r)
         return np.minimum(r.min(axis=1), 1.0)
 
 
