@@ -9,9 +9,10 @@ unit weight, so it never exceeds the largest |a| on the window; likewise the fir
 for the speed, and the third difference for the jerk when the motion is C². The only slack
 needed is floating-point rounding of positions (~1e-13 mm here), which divided by Ts² or Ts³
 is < 1e-6 mm/s² and < 1e-3 mm/s³: the absolute tolerances below are above that and many
-orders of magnitude below the limits themselves. Where a junction turns a corner the velocity
-direction jumps by design (junction deviation, as grbl), so windows spanning such corners are
-excluded from the acceleration checks; reversals come to rest and stay in.
+orders of magnitude below the limits themselves. Corners step the velocity's direction between
+two samples; the planner slows them so that the step fits the axis limits too, so no window is
+excluded from the acceleration checks (tests/test_planner_limits.py checks every sample of real
+and generated programs). Jerk is checked where the motion is C², inside straight blocks.
 """
 
 from __future__ import annotations
@@ -81,18 +82,6 @@ def line_accel(direction, limit=A_AXIS):
     d = np.abs(np.asarray(direction, float))
     d = d / np.linalg.norm(d)
     return min(limit / c for c in d if c > 0)
-
-
-def corner_windows(s: Samples, corners):
-    """Samples k whose window k-1..k+1 spans a junction into a block listed in corners."""
-    seg = s.segment
-    bad = np.zeros(seg.shape[0], dtype=bool)
-    for j in corners:
-        inside = np.flatnonzero(seg >= j)
-        if inside.size:
-            k = inside[0]
-            bad[max(k - 2, 0) : k + 2] = True
-    return bad
 
 
 # ------------------------------------------------------------------------------------------
@@ -210,12 +199,12 @@ def limit_program():
     ]
     blocks += polyline([(63, 60), (100, 80), (100, 120), (60, 121)], 400.0)  # corners
     blocks += polyline([(60, 121), (20, 121), (20.5, 121), (0, 121)], 450.0)  # short block, reversals
-    return program(blocks), {3, 4, 5, 6}  # blocks entered through a corner (not at rest)
+    return program(blocks)
 
 
 @pytest.mark.parametrize("profile", ["trapezoid", "scurve"])
 def test_sampled_speed_and_axis_acceleration_stay_within_limits(profile):
-    prog, corners = limit_program()
+    prog = limit_program()
     pp = plan(prog, MILL.replace(profile=profile))
     s = collect(pp)
     ts = MILL.ts
@@ -225,10 +214,10 @@ def test_sampled_speed_and_axis_acceleration_stay_within_limits(profile):
     # Chord speed <= path speed <= F (a chord is never longer than the arc it spans).
     assert np.all(path_speed <= np.maximum(prog.feed[s.segment[1:]], prog.feed[s.segment[:-1]]) + 1e-6)
     acc = np.diff(s.reference, n=2, axis=0) / ts**2
-    ok = ~corner_windows(s, corners)[1:-1]
-    assert np.abs(acc[ok]).max() <= A_AXIS * (1 + 1e-9) + 1e-6
+    # Every window, corners and the arc's ends included.
+    assert np.abs(acc).max() <= A_AXIS * (1 + 1e-9) + 1e-6
     # The limit is used, not just respected: the straight stretches brake at full acceleration.
-    assert np.abs(acc[ok]).max() > 0.95 * A_AXIS
+    assert np.abs(acc).max() > 0.95 * A_AXIS
     # The arc's centripetal acceleration stays within its share of the axis limit.
     on_arc = s.segment == 1
     assert np.all(s.feed[on_arc] ** 2 / 3.0 <= CENTRIPETAL_SHARE * A_AXIS * (1 + 1e-12))
@@ -296,7 +285,8 @@ def test_single_line_duration_is_the_analytic_trapezoid(L, F):
     expected = trapezoid_time(L, F, a)
     assert pp.duration_s == pytest.approx(expected, rel=1e-12)
     assert pp.n_steps == math.ceil(expected / MILL.ts) + 1
-    assert pp.cycle_time_s == pp.n_steps * MILL.ts
+    # Samples run to the first period boundary at or past the motion's end, then one more.
+    assert expected + MILL.ts <= pp.cycle_time_s < expected + 2 * MILL.ts
     s = collect(pp)
     # Arc length against the closed form at every sample.
     vp = min(F, math.sqrt(a * L))
@@ -334,35 +324,50 @@ def test_single_line_duration_is_the_analytic_scurve(L, F):
     assert pp.duration_s == pytest.approx(expected, rel=1e-9)
 
 
-def junction_speed(t_out, t_in, delta=MILL.junction_deviation, a_axis=A_AXIS, shorter=math.inf):
-    """grbl's junction-deviation speed, capped for short blocks by the centripetal limit of the
-    curve they approximate (v² <= 0.8 a L / alpha, as arcs), from the formulas."""
+def grbl_speed(t_out, t_in, delta, a_axis=A_AXIS):
+    """grbl's junction-deviation speed from its formula, mm/s: v² = a delta s / (1 - s),
+    s = cos(alpha / 2), a the axis limits projected onto t_in - t_out."""
     t_out = np.asarray(t_out, float) / np.linalg.norm(t_out)
     t_in = np.asarray(t_in, float) / np.linalg.norm(t_in)
     alpha = math.acos(max(-1.0, min(1.0, float(t_out @ t_in))))
-    s = math.cos(alpha / 2.0)
     if alpha == 0.0:
         return math.inf
+    s = math.cos(alpha / 2.0)
     d = t_in - t_out
     d = np.abs(d / np.linalg.norm(d))
     a = min(a_axis / c for c in d if c > 1e-15)
-    return math.sqrt(min(a * delta * s / (1.0 - s), CENTRIPETAL_SHARE * a * shorter / alpha))
+    return math.sqrt(a * delta * s / (1.0 - s))
+
+
+def step_speed(t_out, t_in, ts=MILL.ts, a_axis=A_AXIS):
+    """Speed at which a corner's velocity step v |t_in - t_out| equals one period's worth of
+    the axis acceleration limit, a Ts, on its busiest axis, mm/s."""
+    d = np.abs(np.asarray(t_in, float) / np.linalg.norm(t_in) - np.asarray(t_out, float) / np.linalg.norm(t_out))
+    return a_axis * ts / d.max()
 
 
 @pytest.mark.parametrize("turn_deg", [30.0, 90.0, 135.0])
-def test_corner_speed_is_the_junction_deviation_formula(turn_deg):
+@pytest.mark.parametrize("delta", [1e-5, 0.01])
+def test_corner_speed_is_junction_deviation_or_the_sampled_step(turn_deg, delta):
+    # Long blocks: the corner coasts a period on each side, the step gets the whole axis limit.
+    # grbl's junction deviation is kept as a further cap: with a small deviation it binds.
     th = math.radians(turn_deg)
     corner = np.array([50.0, 0.0])
     end = corner + 50.0 * np.array([math.cos(th), math.sin(th)])
-    pp = plan(program(polyline([(0, 0), corner, end], 400.0)), MILL)
-    v = junction_speed([1, 0, 0], [math.cos(th), math.sin(th), 0])
+    pp = plan(program(polyline([(0, 0), corner, end], 400.0)), MILL.replace(junction_deviation=delta))
+    t_in = [math.cos(th), math.sin(th), 0]
+    v = min(grbl_speed([1, 0, 0], t_in, delta), step_speed([1, 0, 0], t_in))
     assert v < 400.0
+    binding = "grbl" if grbl_speed([1, 0, 0], t_in, delta) < step_speed([1, 0, 0], t_in) else "step"
+    assert binding == ("grbl" if delta < 1e-3 else "step")
     assert pp.exit_speed[0] == pytest.approx(v, rel=1e-12)
     assert pp.entry_speed[1] == pytest.approx(v, rel=1e-12)
     s = collect(pp)
     # The sampled speed dips to the corner speed: within one period's acceleration of it.
-    near = np.abs(s.t - pp.block_start_s[1]) <= MILL.ts
+    near = np.abs(s.t - pp.block_start_s[1]) <= 2 * MILL.ts
     assert abs(s.feed[near].min() - v) <= line_accel([1, 0, 0]) * MILL.ts
+    acc = np.abs(np.diff(s.reference, n=2, axis=0)) / MILL.ts**2
+    assert acc.max() <= A_AXIS * (1 + 1e-9) + 1e-6
 
 
 def test_straight_on_is_not_limited_and_a_reversal_stops():
@@ -415,8 +420,12 @@ def test_end_points_are_exact_and_cycle_time_counts_samples():
         np.testing.assert_array_equal(s.reference[0], [0.0, 0.0, 0.0])
         np.testing.assert_allclose(s.reference[-1], MIXED[-1][2], atol=1e-12)
         assert s.segment[-1] == len(MIXED) - 1 and s.arc[-1] == pytest.approx(math.dist(MIXED[-1][1], MIXED[-1][2]))
-        assert pp.cycle_time_s == pp.n_steps * m.ts
-        assert (pp.n_steps - 2) * m.ts < pp.duration_s <= (pp.n_steps - 1) * m.ts + 1e-12
+        # The samples' own motion: the last period in which the reference still changes
+        # ends within a period of the planned end, and the cycle time covers it.
+        moving = np.flatnonzero(np.any(np.diff(s.reference, axis=0) != 0, axis=1))
+        t_stop = (moving[-1] + 1) * m.ts
+        assert pp.duration_s <= t_stop + 1e-12 and t_stop < pp.duration_s + m.ts
+        assert t_stop < pp.cycle_time_s <= t_stop + m.ts + 1e-12
         np.testing.assert_array_equal(s.t, np.arange(pp.n_steps) * m.ts)
 
 
@@ -559,47 +568,47 @@ def circle_polyline(r, step, F, turns=1.0):
 
 
 @pytest.mark.parametrize("profile", ["trapezoid", "scurve"])
-def test_fine_polyline_respects_every_junction_limit(profile):
+def test_fine_polyline_holds_the_limits_at_a_speed_near_the_circles(profile):
     # CAM-like output: a circle in 0.2 mm chords. Junction deviation alone would allow ~2 m/s;
-    # the chords' curvature (r = 30 mm) holds the junctions near sqrt(0.8 a r).
+    # the chords' velocity steps, several per period at speed, hold the motion near the
+    # circle's own centripetal limit sqrt(a r) (the true circle runs at sqrt(0.8 a r)).
     prog, pts = circle_polyline(30.0, 0.2, 300.0)
     pp = plan(prog, MILL.replace(profile=profile))
     chords = np.diff(pts, axis=0)
-    lengths = np.linalg.norm(chords, axis=1)
-    limits = np.array([
-        junction_speed(chords[j - 1], chords[j], shorter=min(lengths[j - 1], lengths[j])) for j in range(1, len(chords))
-    ])
-    assert limits.max() < 300.0  # every junction binds below F
-    assert np.all(pp.entry_speed[1:] <= limits * (1 + 1e-9))
-    assert np.all(pp.exit_speed[:-1] <= limits * (1 + 1e-9))
+    grbl = np.array([grbl_speed(chords[j - 1], chords[j], MILL.junction_deviation) for j in range(1, len(chords))])
+    assert np.all(pp.entry_speed[1:] <= grbl * (1 + 1e-12))
     s = collect(pp)
-    # Sampled speed one period either side of a junction crossing: within a period's worth of
-    # acceleration of the speed at the crossing.
-    crossing = np.flatnonzero(np.diff(s.segment) != 0) + 1
-    j = s.segment[crossing]
-    inner = (j >= 1) & (j < len(chords))
-    tol = 1.01 * 2 * A_AXIS * MILL.ts
-    assert np.all(s.feed[crossing[inner]] <= limits[j[inner] - 1] + tol)
-    assert np.all(s.feed[crossing[inner] - 1] <= limits[j[inner] - 1] + tol)
+    acc = np.abs(np.diff(s.reference, n=2, axis=0)) / MILL.ts**2
+    assert acc.max() <= A_AXIS * (1 + 1e-9) + 1e-6
+    circle = math.sqrt(A_AXIS * 30.0)
+    assert pp.peak_speed.max() <= circle
+    assert np.median(s.feed[s.feed > 0]) > 0.5 * circle
     if profile == "scurve":
-        # Zero acceleration at each reached junction, yet no crawl: within 15 % of the
+        # Zero acceleration at each reached junction, yet no crawl: within 20 % of the
         # trapezoid's cycle time.
         trap = plan(prog, MILL)
-        assert pp.duration_s <= 1.15 * trap.duration_s
+        assert pp.duration_s <= 1.2 * trap.duration_s
 
 
 def test_scurve_carries_acceleration_across_junctions_it_does_not_reach():
-    # The same chords at a feed below every junction limit: one run, one jerk-limited ramp up
-    # and one down, so the cycle time is the single straight move's.
-    prog, pts = circle_polyline(30.0, 0.2, 150.0)
+    # Gentle chords (0.2 mm of an r = 200 mm circle, 0.001 rad each) at a feed below every
+    # junction limit: one run, one jerk-limited ramp up and one down. Each chord keeps all but
+    # the share of its busiest axis the steps take, v alpha / (a Ts) at most (5 %), so the cycle
+    # time lies between the straight move's with the whole limit and with 95 % of it.
+    F = 100.0
+    prog, pts = circle_polyline(200.0, 0.2, F, turns=0.25)
     pp = plan(prog, MILL.replace(profile="scurve"))
     assert pp.n_runs == 1
     total = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
-    # The run's acceleration is its tightest block's: chords along 45° allow A / cos 45°,
-    # along an axis only A.
-    assert pp.duration_s == pytest.approx(total / 150.0 + 150.0 / A_AXIS + A_AXIS / J_AXIS, rel=1e-9)
-    # Per-block limits hold inside the run: speed below F, junctions below their limits.
-    assert pp.peak_speed.max() == pytest.approx(150.0, rel=1e-12)
+    alpha = 0.2 / 200.0
+    straight = lambda A: total / F + F / A + A / J_AXIS  # noqa: E731
+    share = 1.0 - F * alpha / (A_AXIS * MILL.ts)
+    assert straight(A_AXIS) <= pp.duration_s * (1 + 1e-9)
+    assert pp.duration_s <= straight(share * A_AXIS)
+    assert pp.peak_speed.max() == pytest.approx(F, rel=1e-12)
+    s = collect(pp)
+    acc = np.abs(np.diff(s.reference, n=2, axis=0)) / MILL.ts**2
+    assert acc.max() <= A_AXIS * (1 + 1e-9) + 1e-6
 
 
 def test_block_times_and_speeds_agree_with_the_samples():

@@ -954,7 +954,8 @@ class _Sides:
         r = np.where(limited & (self.tang > 0), r, np.inf)
         # An axis the stretch does not accelerate but the corner overloads: sharing cannot help.
         r = np.where(limited & (self.tang == 0) & (room < 0), -np.inf, r)
-        return np.minimum(r.min(axis=1), 1.0)
+        # A hair below the exact share, so that the corner passes at v despite rounding.
+        return np.minimum(r.min(axis=1) * (1.0 - 1e-12), 1.0)
 
 
 def _free_time(v, before, after, ts):
