@@ -61,6 +61,7 @@ COAST_ROOM = 1.0
 
 _BISECTION_STEPS = 60  # halves a bracket below 1e-18 of its width: exact in float64
 _CHUNK_BLOCKS = 1 << 18  # blocks per vectorised batch in planning: bounds temporaries
+_CHUNK_CORNERS = 1 << 16  # corners per batch: their (k, 3) temporaries are many
 
 
 @dataclass
@@ -114,8 +115,9 @@ class _Runs:
     t_cruise: np.ndarray  # (r,) cruise duration, s
     t_down: np.ndarray  # (r,) ramp-down duration, s
     start: np.ndarray  # (r,) start time, s
-    hold0: np.ndarray  # (r,) coast at v0 before the ramp up, s
-    hold1: np.ndarray  # (r,) coast at v1 after the ramp down, s
+    coast0: np.ndarray  # (r,) bool: the run coasts one period at v0 before its ramp up
+    coast1: np.ndarray  # (r,) bool: the run coasts one period at v1 after its ramp down
+    ts: float  # the coasts' duration, s
     block_index: np.ndarray  # (m,) int32 program block index of each moving block
     # S-curve plans only (None with trapezoids, whose runs are single blocks):
     cumulative: Optional[np.ndarray] = None  # (m,) path length before each moving block, mm
@@ -124,12 +126,12 @@ class _Runs:
 
     @property
     def duration(self) -> np.ndarray:
-        return self.hold0 + self.t_up + self.t_cruise + self.t_down + self.hold1
+        return self.ts * self.coast0 + self.t_up + self.t_cruise + self.t_down + self.ts * self.coast1
 
     def profile(self, r):
         """Profile columns of runs r, in the argument order of :func:`_evaluate_runs`."""
         return (self.v0[r], self.vp[r], self.v1[r], self.accel[r], self.jerk[r],
-                self.t_up[r], self.t_cruise[r], self.t_down[r], self.hold0[r], self.hold1[r])
+                self.t_up[r], self.t_cruise[r], self.t_down[r], self.ts * self.coast0[r], self.ts * self.coast1[r])
 
 
 @dataclass
@@ -287,7 +289,7 @@ class PlannedPath:
             tau1[last] = run_duration
             # A run's speed rises, holds, then falls: a block spanning the end of the ramp up
             # or part of the cruise reaches the run's peak, any other peaks at one of its ends.
-            up_end = runs.hold0[r] + runs.t_up[r]
+            up_end = runs.ts * runs.coast0[r] + runs.t_up[r]
             spans_peak = (tau0 <= up_end + runs.t_cruise[r]) & (tau1 >= up_end)
             peak[idx] = np.where(spans_peak, runs.vp[r], np.maximum(v_in, v_out))
             entry[idx], exit_[idx] = v_in, v_out
@@ -460,9 +462,12 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         # Runs end where the motion reaches a junction's limit, judged on the whole block
         # lengths (an upper bound of any profile inside a run, coasts or not), and at coasts.
         reserved = corners.reserve_in.any() or corners.reserve_out.any()
-        v_env = _look_ahead_trapezoid(limit, L, accel) if reserved else v_trap
-        anchor = _run_boundaries(limit, v_env, cap)
-        del v_trap, v_env
+        del free_len
+        if reserved:
+            del v_trap
+            v_trap = _look_ahead_trapezoid(limit, L, accel)
+        anchor = _run_boundaries(limit, v_trap, cap)
+        del v_trap
         anchor[1:m] |= corners.coast_out[:-1] | corners.coast_in[1:]
         bounds = np.flatnonzero(anchor)
         first = bounds[:-1]
@@ -477,9 +482,10 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         v_bound[:-1] = np.minimum(v_bound[:-1], run_cap)
         v_bound[1:] = np.minimum(v_bound[1:], run_cap)
         run_free = np.maximum(run_len - corners.reserve_in[first] - corners.reserve_out[last], 0.0)
+        coast0, coast1 = corners.coast_in[first], corners.coast_out[last]
+        del corners, limit, last
         v_bound = _look_ahead_scurve(v_bound, run_free, run_acc, run_jerk)
         del run_free
-        coast0, coast1 = corners.coast_in[first], corners.coast_out[last]
         cumulative = np.zeros(m)
         np.cumsum(L[:-1], out=cumulative[1:])
         block_offset = cumulative - np.repeat(cumulative[first], count)
@@ -492,18 +498,18 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         run_jerk = np.broadcast_to(np.inf, (m,))
         v_bound = v_trap
         coast0, coast1 = corners.coast_in, corners.coast_out
-    del limit, free_len, corners
+        del limit, free_len, corners
     nr = first.shape[0]
     v0, v1 = v_bound[:-1].copy(), v_bound[1:].copy()
     del v_bound
     # One period at constant speed at each coasting corner (none when the corner is crossed at rest).
-    hold0 = np.where(coast0 & (v0 > 0), machine.ts, 0.0)
-    hold1 = np.where(coast1 & (v1 > 0), machine.ts, 0.0)
-    del coast0, coast1
-    ramp_len = np.maximum(run_len - v0 * hold0 - v1 * hold1, 0.0)
+    ts = machine.ts
+    coast0 = coast0 & (v0 > 0)
+    coast1 = coast1 & (v1 > 0)
+    ramp_len = np.maximum(run_len - (ts * v0) * coast0 - (ts * v1) * coast1, 0.0)
     vp, t_up, t_cruise, t_down = _profiles(ramp_len, v0, v1, run_cap, run_acc, run_jerk)
     del ramp_len
-    run_duration = hold0 + t_up + t_cruise + t_down + hold1
+    run_duration = ts * coast0 + t_up + t_cruise + t_down + ts * coast1
 
     # Timeline: runs and dwells in program order (a dwell always separates runs).
     dwell_idx = np.flatnonzero(motion == DWELL).astype(np.int32)
@@ -530,7 +536,7 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     runs = _Runs(
         first=first.astype(np.int32), count=count.astype(np.int32), v0=v0, vp=vp, v1=v1,
         accel=run_acc, jerk=run_jerk, t_up=t_up, t_cruise=t_cruise, t_down=t_down, start=run_start,
-        hold0=hold0, hold1=hold1,
+        coast0=coast0, coast1=coast1, ts=ts,
         block_index=idx, cumulative=cumulative, block_offset=block_offset, anchor=anchor,
     )
     units = _Units(start=unit_start, end=unit_end, run=unit_run, block=unit_block)
@@ -646,7 +652,7 @@ def _axis_limit(weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
     ``limits`` (3,) the axis limits (inf for no limit or an absent axis).
     """
     with np.errstate(divide="ignore", invalid="ignore"):
-        load = (weights / limits).max(axis=1)  # per unit path quantity, the busiest axis
+        load = _rows(np.maximum, weights / limits)  # per unit path quantity, the busiest axis
         return 1.0 / load
 
 
@@ -654,25 +660,37 @@ def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurv
     """Per-block limits of the moving blocks.
 
     Returns ``cap`` (m,) speed cap, mm/s; ``accel`` (m,) path acceleration with the whole axis
-    limits, mm/s²; ``jerk`` (m,) path jerk, mm/s³ (None unless S-curve); ``tw`` (m, 3) each
-    axis's share of the path acceleration (|tangent component|, its worst case over an arc),
-    dimensionless; ``cenw`` (m, 3) each axis's centripetal acceleration per squared speed, the
-    worst case over the block, 1/mm (zero on lines).
+    limits, mm/s²; ``jerk`` (m,) path jerk, mm/s³ (None unless S-curve); ``tw`` (m, 3) float32
+    each axis's share of the path acceleration (|tangent component|, its worst case over an
+    arc), dimensionless; ``cenw`` (m, 3) float32 each axis's centripetal acceleration per
+    squared speed, the worst case over the block, 1/mm (zero on lines; None without arcs).
     """
     m = idx.shape[0]
     cap = np.empty(m)
     accel = np.empty(m)
     jerk = np.empty(m) if scurve else None
-    tw = np.empty((m, 3))
-    cenw = np.zeros((m, 3))
+    # Weights in float32 rounded up (half the memory; an upper bound is all the corner rule needs).
+    tw = np.empty((m, 3), dtype=np.float32)
+    cenw = np.zeros((m, 3), dtype=np.float32) if is_arc[idx].any() else None
     for c0 in range(0, m, _CHUNK_BLOCKS):
         sl = slice(c0, min(c0 + _CHUNK_BLOCKS, m))
-        cap[sl], accel[sl], j, tw[sl], cenw[sl] = _block_limits_chunk(
+        cap[sl], accel[sl], j, w, cw = _block_limits_chunk(
             program, machine, path, idx[sl], length, is_arc, programmed[sl], scurve
         )
+        tw[sl] = _round_up32(w)
+        if cenw is not None:
+            cenw[sl] = _round_up32(cw)
         if scurve:
             jerk[sl] = j
     return cap, accel, jerk, tw, cenw
+
+
+def _round_up32(x):
+    """x (float64) as the nearest float32 at or above it."""
+    y = x.astype(np.float32)
+    low = y < x
+    y[low] = np.nextafter(y[low], np.float32(np.inf))
+    return y
 
 
 def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed, scurve):
@@ -764,124 +782,145 @@ class _Corners:
 def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> _Corners:
     """Speed limit at every junction of consecutive moving blocks, and each block's corner mode.
 
-    Implements the rule of the module docstring: grbl's junction deviation, the blocks' caps,
-    and the sampled direction change charged against its free time and the neighbouring
+    Implements the corner rule of the module docstring: grbl's junction deviation, the blocks'
+    caps, and the velocity step charged against its free time and the neighbouring
     accelerations. Zero-length moves between blocks are transparent; a dwell or stop between
-    them brings the machine to rest.
+    them brings the machine to rest. Arguments are the moving blocks' columns of
+    :func:`_block_limits` (caps mm/s, accelerations mm/s², weights).
     """
     m = idx.shape[0]
     ts = machine.ts
+    no = np.zeros(m, bool)
     out = _Corners(
-        limit=np.zeros(m + 1), share=np.ones(m), coast_in=np.zeros(m, bool), coast_out=np.zeros(m, bool),
-        reserve_in=np.zeros(m), reserve_out=np.zeros(m),
+        limit=np.zeros(m + 1), share=np.broadcast_to(1.0, (m,)), coast_in=no, coast_out=no,
+        reserve_in=np.broadcast_to(0.0, (m,)), reserve_out=np.broadcast_to(0.0, (m,)),
     )
     if m < 2:
         return out
     amax = _axis_limits(machine, "max_acceleration")
     L = length[idx]
     steps = np.empty((m - 1, 3))  # |t_in - t_out| per axis: the velocity step per unit speed
-    v_hi = np.empty(m - 1)
-    for c0 in range(0, m - 1, _CHUNK_BLOCKS):
-        c1 = min(c0 + _CHUNK_BLOCKS, m - 1)
-        steps[c0:c1], v_hi[c0:c1] = _junction_geometry_chunk(
-            path, idx[c0:c1], idx[c0 + 1 : c1 + 1], length, amax, machine.junction_deviation
-        )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # Coasting on both sides and nothing else within a period (the most a corner can
-        # get): v d_i / Ts + v² k_i <= a_i with k_i the arcs' centripetal weight, per axis.
-        d = steps / ts
-        k = np.maximum(cenw[:-1], cenw[1:])
-        coasting = 2.0 * amax / (d + np.sqrt(d * d + 4.0 * amax * k))
-        del d, k
-    limited = (steps > 0) & np.isfinite(amax)
-    coasting = np.where(limited, coasting, np.inf).min(axis=1)
-    np.minimum(v_hi, coasting, out=v_hi)
-    del coasting
-    np.minimum(v_hi, np.minimum(cap[:-1], cap[1:]), out=v_hi)
+    v_hi = out.limit[1:m]  # the best each junction can do: the limit's upper bound, mm/s
+    corner = np.empty(m - 1, dtype=bool)
+    for a in _chunks(m - 1):
+        b = slice(a.start + 1, a.stop + 1)
+        st, grbl = _junction_geometry_chunk(path, idx[a], idx[b], length, amax, machine.junction_deviation)
+        limited = (st > 0) & np.isfinite(amax)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Coasting on both sides and nothing else within a period (the most a corner can
+            # get): v d_i / Ts + v² k_i <= a_i with k_i the arcs' centripetal weight, per axis.
+            d = st / ts
+            if cenw is None:
+                coasting = amax / d
+            else:
+                k = np.maximum(cenw[a], cenw[b])
+                coasting = 2.0 * amax / (d + np.sqrt(d * d + 4.0 * amax * k))
+                del k
+        coasting = _rows(np.minimum, np.where(limited, coasting, np.inf))
+        v_hi[a] = np.minimum(np.minimum(grbl, coasting), np.minimum(cap[a], cap[b]))
+        corner[a] = _rows(np.logical_or, limited)
+        steps[a] = st
+    del st, grbl, limited, d, coasting
     halts = np.cumsum((program.motion == DWELL) | (program.motion == STOP))
     v_hi[halts[idx[1:]] != halts[idx[:-1]]] = 0.0
-    corner = limited.any(axis=1) & (v_hi > 0)
-    del limited, halts
-    out.limit[1:m] = v_hi
+    del halts
+    corner &= v_hi > 0
     if not corner.any():
         return out
 
     # Stretches: the blocks between consecutive corners or rests, joined by straight-on
     # junctions (no velocity step); a corner's free time is its neighbouring stretches'.
-    bounds = np.concatenate(([0], np.flatnonzero(corner | (v_hi == 0)) + 1, [m]))
-    corner = np.flatnonzero(corner)
+    bounds = np.concatenate(([0], np.flatnonzero(corner | (v_hi == 0)) + 1, [m])).astype(np.int32)
+    # Keep the corners' steps only, compacted in place (chunk by chunk: no second copy).
+    kept = 0
+    for sl in _chunks(m - 1):
+        sel = np.flatnonzero(corner[sl]) + sl.start
+        steps[kept : kept + sel.size] = steps[sel]
+        kept += sel.size
+    steps = steps[:kept]
+    corner = np.flatnonzero(corner).astype(np.int32)
     first = bounds[:-1]
-    stretch_of = np.repeat(np.arange(first.shape[0]), np.diff(bounds))
-    with np.errstate(invalid="ignore"):
-        tang = accel[:, None] * tw
-    tang[tw == 0] = 0.0
-    stretches = _Stretches(
-        L=np.add.reduceat(L, first), cap=np.maximum.reduceat(cap, first),
-        accel=np.maximum.reduceat(accel, first), tang=np.maximum.reduceat(tang, first, axis=0),
-        cenw=np.maximum.reduceat(cenw, first, axis=0), ts=ts,
-    )
-    del tang
-    before = stretches.sides(stretch_of[corner])
-    after = stretches.sides(stretch_of[corner + 1])
-    step = steps[corner]
-    del steps
+    if first.shape[0] == m:  # every junction a corner: the stretches are the blocks
+        stretch_of = None
+        stretches = _Stretches(L=L, cap=cap, accel=accel, tw=tw, cenw=cenw, ts=ts)
+    else:
+        stretch_of = np.repeat(np.arange(first.shape[0], dtype=np.int32), np.diff(bounds))
+        # A stretch's worst case over its blocks (collinear lines agree; tangent arcs may not).
+        stretches = _Stretches(
+            L=np.add.reduceat(L, first), cap=np.maximum.reduceat(cap, first),
+            accel=np.maximum.reduceat(accel, first), tw=np.maximum.reduceat(tw, first, axis=0),
+            cenw=None if cenw is None else np.maximum.reduceat(cenw, first, axis=0), ts=ts,
+        )
+    del bounds
+    s_before = corner if stretch_of is None else stretch_of[corner]
+    s_after = s_before + 1
+    v = v_hi[corner]
 
     # How much of each neighbour's acceleration the corner leaves at its best speed.
-    v = v_hi[corner]
-    free = _free_time(v, before, after, ts)
-    share_before = before.share_left(v, step, free, amax)
-    share_after = after.share_left(v, step, free, amax)
-    del free
+    share_in = np.ones(m)  # left by the corner at each block's start
+    share_out = np.ones(m)  # left by the corner at each block's end
+    for sl in _chunks(corner.shape[0]):
+        before, after = stretches.sides(s_before[sl]), stretches.sides(s_after[sl])
+        free = _free_time(v[sl], before, after, ts)
+        share_out[corner[sl]] = before.share_left(v[sl], steps[sl], free, amax)
+        share_in[corner[sl] + 1] = after.share_left(v[sl], steps[sl], free, amax)
+    del before, after, free
 
     # Coast at a corner that would leave too little acceleration, if the block has room.
-    share_in = np.ones(m)
-    share_out = np.ones(m)
-    is_in = np.zeros(m, bool)
-    is_out = np.zeros(m, bool)
-    share_in[corner + 1] = share_after
-    share_out[corner] = share_before
-    is_in[corner + 1] = True
-    is_out[corner] = True
-    v_in = np.zeros(m)
-    v_out = np.zeros(m)
-    v_in[1:] = v_hi
-    v_out[:-1] = v_hi
-    want_in = is_in & (share_in < COAST_BELOW_SHARE)
-    want_out = is_out & (share_out < COAST_BELOW_SHARE)
-    need = ts * (np.where(want_in, v_in, 0.0) + np.where(want_out, v_out, 0.0))
-    room = L >= COAST_ROOM * need
+    want_in = share_in < COAST_BELOW_SHARE
+    want_out = share_out < COAST_BELOW_SHARE
+    v_in = out.limit[:-1]  # v_hi of the junction before each block (0 at the start)
+    v_out = out.limit[1:]
+    room = L >= (COAST_ROOM * ts) * (np.where(want_in, v_in, 0.0) + np.where(want_out, v_out, 0.0))
     out.coast_in = want_in & room
     out.coast_out = want_out & room
+    del want_in, want_out, room
     out.reserve_in = np.where(out.coast_in, ts * v_in, 0.0)
     out.reserve_out = np.where(out.coast_out, ts * v_out, 0.0)
     # A stretch keeps the least share its corners without a coast leave it.
-    left = np.minimum(np.where(is_in & ~out.coast_in, share_in, 1.0), np.where(is_out & ~out.coast_out, share_out, 1.0))
-    del share_in, share_out, is_in, is_out, v_in, v_out, want_in, want_out, need, room
-    stretch_share = np.clip(np.minimum.reduceat(left, first), MIN_TANGENTIAL_SHARE, 1.0)
-    del left
-    out.share = stretch_share[stretch_of]
-    del stretch_of
+    share_in[out.coast_in] = 1.0
+    share_out[out.coast_out] = 1.0
+    np.minimum(share_in, share_out, out=share_in)
+    del share_out
+    if stretch_of is None:
+        stretch_share = np.clip(share_in, MIN_TANGENTIAL_SHARE, 1.0)
+        out.share = stretch_share
+    else:
+        stretch_share = np.clip(np.minimum.reduceat(share_in, first), MIN_TANGENTIAL_SHARE, 1.0)
+        out.share = stretch_share[stretch_of]
+    del share_in, stretch_of, first
 
     # The limit with the modes chosen: the largest speed the rule allows, by bisection where
-    # the best speed does not pass (feasibility only falls with speed).
+    # the best speed does not pass (passing only gets harder with speed).
     stretches.share = stretch_share
-    before = stretches.sides(before.stretch, coasting=out.coast_out[corner])
-    after = stretches.sides(after.stretch, coasting=out.coast_in[corner + 1])
-    ok = _corner_passes(v, step, before, after, amax, ts)
-    bad = np.flatnonzero(~ok)
-    if bad.size:
-        sb, sa = before.subset(bad), after.subset(bad)
-        st = step[bad]
-        lo = np.zeros(bad.size)
-        hi = v[bad].copy()
-        for _ in range(_BISECTION_STEPS):
-            mid = 0.5 * (lo + hi)
-            passes = _corner_passes(mid, st, sb, sa, amax, ts)
-            lo = np.where(passes, mid, lo)
-            hi = np.where(passes, hi, mid)
-        v[bad] = lo
+    coast_before, coast_after = out.coast_out[corner], out.coast_in[corner + 1]
+    for sl in _chunks(corner.shape[0]):
+        before = stretches.sides(s_before[sl], coasting=coast_before[sl])
+        after = stretches.sides(s_after[sl], coasting=coast_after[sl])
+        vc, st = v[sl], steps[sl]
+        bad = np.flatnonzero(~_corner_passes(vc, st, before, after, amax, ts))
+        if bad.size:
+            before, after, st = before.subset(bad), after.subset(bad), st[bad]
+            lo = np.zeros(bad.size)
+            hi = vc[bad]
+            for _ in range(_BISECTION_STEPS):
+                mid = 0.5 * (lo + hi)
+                passes = _corner_passes(mid, st, before, after, amax, ts)
+                lo = np.where(passes, mid, lo)
+                hi = np.where(passes, hi, mid)
+            vc[bad] = lo
     out.limit[corner + 1] = v
     return out
+
+
+def _rows(op, x):
+    """op reduced over the 3 columns of x (k, 3): much faster than numpy's reduce along axis 1."""
+    return op(op(x[:, 0], x[:, 1]), x[:, 2])
+
+
+def _chunks(n):
+    for c0 in range(0, n, _CHUNK_CORNERS):
+        yield slice(c0, min(c0 + _CHUNK_CORNERS, n))
 
 
 @dataclass
@@ -891,18 +930,26 @@ class _Stretches:
     L: np.ndarray  # (k,) length, mm
     cap: np.ndarray  # (k,) highest speed cap, mm/s
     accel: np.ndarray  # (k,) highest full path acceleration, mm/s²
-    tang: np.ndarray  # (k, 3) highest tangential acceleration per axis at full share, mm/s²
-    cenw: np.ndarray  # (k, 3) highest centripetal acceleration per axis per squared speed, 1/mm
+    tw: np.ndarray  # (k, 3) highest share of the tangential acceleration per axis
+    cenw: Optional[np.ndarray]  # (k, 3) highest centripetal acceleration per axis per squared speed, 1/mm
     ts: float
     share: Optional[np.ndarray] = None  # (k,) share of the acceleration kept (None: all)
 
     def sides(self, stretch, coasting=None):
         """The stretches on one side of a set of corners; coasting: the adjacent block coasts."""
-        share = self.share[stretch] if self.share is not None else np.ones(stretch.shape[0])
+        if stretch.shape[0] and stretch[-1] - stretch[0] == stretch.shape[0] - 1:
+            stretch = slice(int(stretch[0]), int(stretch[-1]) + 1)  # consecutive: views, not copies
+        accel = self.accel[stretch]
+        if self.share is not None:
+            accel = accel * self.share[stretch]
+        tw = self.tw[stretch]
+        with np.errstate(invalid="ignore"):
+            tang = accel[:, None] * tw
+        tang[tw == 0] = 0.0  # no acceleration limit (inf) on an axis the stretch does not move
         return _Sides(
-            stretch=stretch, L=self.L[stretch], cap=self.cap[stretch], accel=share * self.accel[stretch],
-            tang=share[:, None] * self.tang[stretch], cenw=self.cenw[stretch], ts=self.ts,
-            coasting=coasting if coasting is not None else np.zeros(stretch.shape[0], dtype=bool),
+            L=self.L[stretch], cap=self.cap[stretch], accel=accel, tang=tang,
+            cenw=None if self.cenw is None else self.cenw[stretch], ts=self.ts,
+            coasting=coasting if coasting is not None else np.zeros(accel.shape[0], dtype=bool),
         )
 
 
@@ -910,19 +957,18 @@ class _Stretches:
 class _Sides:
     """One neighbouring stretch (before or after) of each of a set of corners, as columns."""
 
-    stretch: np.ndarray
-    L: np.ndarray
-    cap: np.ndarray
-    accel: np.ndarray
-    tang: np.ndarray
-    cenw: np.ndarray
+    L: np.ndarray  # (k,) mm
+    cap: np.ndarray  # (k,) mm/s
+    accel: np.ndarray  # (k,) path acceleration kept, mm/s²
+    tang: np.ndarray  # (k, 3) tangential acceleration per axis, mm/s²
+    cenw: Optional[np.ndarray]  # (k, 3) 1/mm (None: no arcs)
     ts: float
-    coasting: np.ndarray
+    coasting: np.ndarray  # (k,) bool
 
     def subset(self, sel):
         return _Sides(
-            stretch=self.stretch[sel], L=self.L[sel], cap=self.cap[sel], accel=self.accel[sel],
-            tang=self.tang[sel], cenw=self.cenw[sel], ts=self.ts, coasting=self.coasting[sel],
+            L=self.L[sel], cap=self.cap[sel], accel=self.accel[sel], tang=self.tang[sel],
+            cenw=None if self.cenw is None else self.cenw[sel], ts=self.ts, coasting=self.coasting[sel],
         )
 
     def top_speed(self, v):
@@ -936,18 +982,21 @@ class _Sides:
             t = self.L / self.top_speed(v)
         return np.where(self.coasting, np.maximum(t, self.ts), t)
 
-    def tangential(self):
-        """(k, 3) tangential acceleration each axis may see near the corner, mm/s² (0 coasting)."""
-        return np.where(self.coasting[:, None], 0.0, self.tang)
-
-    def centripetal(self, v):
-        """(k, 3) centripetal acceleration each axis may see within a period of the corner, mm/s²."""
-        near = np.where(self.coasting, v, np.minimum(self.cap, v + self.accel * self.ts))
-        return self.cenw * (near * near)[:, None]
+    def near(self, v):
+        """(k, 3) acceleration each axis may see within a period of the corner crossed at v, mm/s²:
+        tangential (none while coasting) plus centripetal at the speeds reachable there."""
+        tang = np.where(self.coasting[:, None], 0.0, self.tang)
+        if self.cenw is None:
+            return tang
+        speed = np.where(self.coasting, v, np.minimum(self.cap, v + self.accel * self.ts))
+        return tang + self.cenw * (speed * speed)[:, None]
 
     def share_left(self, v, step, free, amax):
         """Share of the stretch's acceleration the corner at v leaves it (<= 1; < 0: none)."""
-        room = amax[None, :] - step * (v / free)[:, None] - self.centripetal(v)
+        room = amax[None, :] - step * (v / free)[:, None]
+        if self.cenw is not None:
+            speed = np.minimum(self.cap, v + self.accel * self.ts)
+            room -= self.cenw * (speed * speed)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             r = room / self.tang
         limited = (step > 0) & np.isfinite(amax)[None, :]
@@ -955,11 +1004,11 @@ class _Sides:
         # An axis the stretch does not accelerate but the corner overloads: sharing cannot help.
         r = np.where(limited & (self.tang == 0) & (room < 0), -np.inf, r)
         # A hair below the exact share, so that the corner passes at v despite rounding.
-        return np.minimum(r.min(axis=1) * (1.0 - 1e-12), 1.0)
+        return np.minimum(_rows(np.minimum, r) * (1.0 - 1e-12), 1.0)
 
 
 def _free_time(v, before, after, ts):
-    """phi: the time around each corner charged with its velocity step, s (see the docstring)."""
+    """phi (s): the time around each corner its velocity step is charged against (docstring)."""
     g = np.minimum(before.duration(v), after.duration(v))
     w = np.minimum(ts, 0.5 * g)
     return 2.0 * w * (1.0 - w / (2.0 * ts))
@@ -968,11 +1017,9 @@ def _free_time(v, before, after, ts):
 def _corner_passes(v, step, before, after, amax, ts):
     """Whether crossing each corner at v (mm/s) keeps every sampled axis acceleration in its limit."""
     free = _free_time(v, before, after, ts)
-    near = np.maximum(before.tangential() + before.centripetal(v), after.tangential() + after.centripetal(v))
-    lhs = step * v[:, None]
-    rhs = (amax[None, :] - near) * free[:, None]
-    ok = (step == 0) | ~np.isfinite(amax)[None, :] | (lhs <= rhs)
-    return ok.all(axis=1)
+    near = np.maximum(before.near(v), after.near(v))
+    ok = (step * v[:, None] <= (amax[None, :] - near) * free[:, None]) | (step == 0) | ~np.isfinite(amax)[None, :]
+    return _rows(np.logical_and, ok)
 
 
 def _junction_geometry_chunk(path, a, b, length, amax, deviation):
