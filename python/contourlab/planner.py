@@ -5,19 +5,68 @@ The planner turns the program into speed profiles along the exact path (DESIGN.m
 * programmed speed: F (mm/s) for G1/G2/G3, ``length / block_time`` for G93 inverse time,
   the machine's rapid rate for G0; F above ``machine.max_feed`` is clamped (one warning);
 * per-axis velocity, acceleration (and, for S-curves, jerk) limits projected onto each move's
-  direction; arcs use the worst case over the arc (the plane's axes) and a centripetal limit;
-* corner speeds by junction deviation (as grbl), capped for short blocks by the centripetal
-  limit of the curve they approximate (as Marlin); rest at the program start and end, at
-  dwells, at M0/M1 stops and at reversals;
+  direction; arcs use the worst case over the arc (the plane's axes) and a centripetal limit
+  v² κ <= 0.8 a (κ the true curvature: 1/r on a circle, less on a helix), leaving 0.6 a at
+  right angles to it for speeding up and slowing down;
+* corner speeds that the sampled reference can follow (below), with grbl's junction deviation
+  as a further cap; rest at the program start and end, at dwells, at M0/M1 stops and at
+  reversals;
 * look-ahead over the whole program: a backward then a forward pass, so that every block's
   entry and exit speeds are reachable within the block;
 * trapezoidal profiles, or jerk-limited S-curve profiles when ``machine.profile == "scurve"``.
 
-Profiles belong to *runs* of consecutive blocks that start and end with zero acceleration.
-With trapezoids every moving block is its own run (acceleration may jump at a junction). With
-S-curves a run spans every junction whose limit the motion never reaches, so acceleration
-carries across straight-on and gentle junctions instead of falling to zero at every short
-block (which would make a program of short moves crawl).
+Corners
+-------
+The reference is held to the machine's view of it: per axis i and every sample k,
+|R_i(k+1) - 2 R_i(k) + R_i(k-1)| / Ts² <= a_i. That second difference is the axis
+acceleration averaged against the hat kernel H(u) = (Ts - |u|) / Ts² (unit weight) around
+t_k. At a corner the velocity steps by v (t_in - t_out) at the instant t_c the path turns,
+which adds m_i H(t_c - t_k) to axis i, m_i = v |t_in,i - t_out,i|, up to m_i / Ts when a
+sample falls on the corner. Each step is charged against the stretch of time around it free
+of other steps, I_c = [t_c - w, t_c + w] with w = min(Ts, g / 2), g the shorter duration of
+the straight stretches (blocks joined straight on) on either side. As H's mean over any such
+interval is at least (1 - w / (2 Ts)) times its value at the interval's centre, the rule
+
+    v |t_in,i - t_out,i| <= (a_i - n_i) 2 w (1 - w / (2 Ts))     on every axis i,
+
+with n_i the largest acceleration axis i carries within I_c (the neighbours' tangential
+acceleration, and the centripetal v² κ of an arc at the speeds reachable there), keeps every
+second difference within a_i whatever the sampling phase and however many corners share a
+period: the intervals of neighbouring corners do not overlap, and outside them each block
+keeps within its own limits. Two cases bound it:
+
+* an isolated corner between long blocks, w = Ts: v |Δt_i| <= (a_i - n_i) Ts;
+* a fine polyline, g = L / v << Ts: v² |Δt_i| <= (a_i - n_i) L, the per-axis form of
+  Marlin's short-block cap (a polyline of chords L turning by α runs like a circle of radius
+  L / α).
+
+The durations g are bounded below from the corner's own speed v (a stretch of length L is no
+faster than min(cap, sqrt(v² + 2 A L))), so the rule is a condition on v alone that only gets
+harder with v: the limit is the best speed (coasting on both sides, w = Ts, in closed form)
+where that passes, else the largest passing speed by bisection. A block makes room for its
+corners in one of two ways:
+
+* coasting: a block long enough coasts one period (Ts at constant speed) next to a corner that
+  would otherwise leave it less than ``COAST_BELOW_SHARE`` of its acceleration; there n_i is
+  only centripetal and the step gets the whole axis limit (a coast costs about nothing: the
+  block reaches the corner speed one period early);
+* sharing: otherwise the block, with its whole stretch, keeps the share of its path
+  acceleration that its corners at their best speed leave it (at least
+  ``MIN_TANGENTIAL_SHARE``), and the corners get the rest of each axis's limit.
+
+grbl's junction deviation, v² = a δ s / (1 - s) with s = cos(α / 2), and the blocks' caps are
+kept as further caps. Machines without an acceleration limit (the paper's presets) are not
+affected: velocity steps are allowed there and corners are crossed at full feed.
+
+Runs
+----
+Profiles belong to *runs* of consecutive blocks that start and end with zero acceleration (and
+a coast where a corner asks for one). With trapezoids every moving block is its own run
+(acceleration may jump at a junction). With S-curves a run spans every junction whose limit
+the motion never reaches, so acceleration carries across straight-on and gentle junctions
+instead of falling to zero at every short block (which would make a program of short moves
+crawl); it ends at coasts. The sampled jerk is the profile's within a run; corners and arcs'
+ends step the acceleration by design.
 
 The continuous motion is sampled at ``t_k = k Ts`` in chunks (:meth:`PlannedPath.samples`):
 a sample's run is found by binary search over the run end times, its arc length by the run's
