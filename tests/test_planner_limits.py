@@ -24,7 +24,7 @@ import pytest
 from contourlab.gcode import parse_file, parse_gcode
 from contourlab.machine import Machine
 from contourlab.planner import plan
-from contourlab.program import LINE, Program
+from contourlab.program import LINE, RAPID, Program
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
@@ -257,12 +257,31 @@ def machines(draw):
     return m
 
 
+def worst_straight_jerk(pp):
+    """Largest |third difference| / (Ts³ j_i) over windows of 4 samples inside one straight
+    block (where an S-curve's motion is C²), rounding allowance subtracted."""
+    m = pp.machine
+    jmax = np.array([a.max_jerk for a in m.axes])
+    s = pp.sample_range(0, pp.n_steps)
+    seg = s.segment
+    motion = pp.program.motion[seg[:-3]]
+    straight = (seg[:-3] == seg[3:]) & ((motion == LINE) | (motion == RAPID))
+    if not straight.any():
+        return 0.0
+    j = np.abs(np.diff(s.reference, n=3, axis=0))[straight] / m.ts**3
+    scale = 8.0 * np.finfo(float).eps * (np.abs(s.reference).max() + 1.0) / m.ts**3
+    return float(((j - scale) / jmax).max())
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(text=programs(), machine=machines())
 def test_generated_program_reference_holds_every_axis_limit(text, machine):
     pp = plan(parse_gcode(text), machine)
     hypothesis.note(text)
     assert_within_limits(pp)
+    if machine.profile == "scurve":
+        # Jerk: exact inside straight blocks (corners and arcs' ends step the acceleration).
+        assert worst_straight_jerk(pp) <= 1.0 + REL
 
 
 @settings(max_examples=40, deadline=None)
@@ -361,3 +380,16 @@ def test_paper_preset_corners_keep_full_feed():
     pp = plan(prog, paper)
     assert pp.exit_speed[0] == 300.0
     assert pp.duration_s == pytest.approx(100.0 / 300.0, rel=1e-14)
+
+
+def test_a_sample_on_the_first_instant_of_the_ramp_down_stays_on_the_profile():
+    # 40 mm at F2400 (40 mm/s): the ramp down starts at t = 1.0 s exactly, on sample 1000,
+    # where (t - t_up) - t_cruise rounds to -1e-16; the sampler once evaluated the (absent)
+    # jerk phase there and put that sample at the line's end (400 x the limit).
+    pp = plan(parse_gcode("G21 G90\nG1 F2400 X-40\nM2\n"), MILL)
+    assert pp.duration_s == pytest.approx(40.0 / 40.0 + 40.0 / 2000.0, rel=1e-12)
+    s = pp.sample_range(995, 1006)
+    # Closed form: x(t) = -(0.5 a t1² + F (t - t1)) during the cruise, a = 2000, t1 = 0.02 s.
+    t = s.t[:6]
+    np.testing.assert_allclose(s.reference[:6, 0], -(0.5 * 2000.0 * 0.02**2 + 40.0 * (t - 0.02)), atol=1e-9)
+    assert_within_limits(pp)

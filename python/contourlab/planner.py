@@ -496,10 +496,12 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     m = idx.shape[0]
     L = length[idx]
     scurve = machine.profile == "scurve"
-    cap, accel, jerk, tw, cenw = _block_limits(program, machine, path, idx, length, is_arc, programmed[idx], scurve)
+    cap, accel, jerk, tw, cenw, slip = _block_limits(
+        program, machine, path, idx, length, is_arc, programmed[idx], scurve
+    )
     del programmed
-    corners = _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw)
-    del tw, cenw
+    corners = _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw, slip)
+    del tw, cenw, slip
     limit = corners.limit
     accel = accel * corners.share
     # The look-ahead sees each block without the stretches it coasts through at its corners.
@@ -712,7 +714,9 @@ def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurv
     limits, mm/s²; ``jerk`` (m,) path jerk, mm/s³ (None unless S-curve); ``tw`` (m, 3) float32
     each axis's share of the path acceleration (|tangent component|, its worst case over an
     arc), dimensionless; ``cenw`` (m, 3) float32 each axis's centripetal acceleration per
-    squared speed, the worst case over the block, 1/mm (zero on lines; None without arcs).
+    squared speed, the worst case over the block, 1/mm (zero on lines; None without arcs);
+    ``slip`` (m,) float32 how far the sampled speed at a spiral arc's ends exceeds or falls
+    short of the planned, relative (zero on lines and true circles; None if zero everywhere).
     """
     m = idx.shape[0]
     cap = np.empty(m)
@@ -720,18 +724,23 @@ def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurv
     jerk = np.empty(m) if scurve else None
     # Weights in float32 rounded up (half the memory; an upper bound is all the corner rule needs).
     tw = np.empty((m, 3), dtype=np.float32)
-    cenw = np.zeros((m, 3), dtype=np.float32) if is_arc[idx].any() else None
+    arcs = is_arc[idx].any()
+    cenw = np.zeros((m, 3), dtype=np.float32) if arcs else None
+    slip = np.zeros(m, dtype=np.float32) if arcs else None
     for c0 in range(0, m, _CHUNK_BLOCKS):
         sl = slice(c0, min(c0 + _CHUNK_BLOCKS, m))
-        cap[sl], accel[sl], j, w, cw = _block_limits_chunk(
+        cap[sl], accel[sl], j, w, cw, sp = _block_limits_chunk(
             program, machine, path, idx[sl], length, is_arc, programmed[sl], scurve
         )
         tw[sl] = _round_up32(w)
-        if cenw is not None:
+        if arcs:
             cenw[sl] = _round_up32(cw)
+            slip[sl] = _round_up32(sp)
         if scurve:
             jerk[sl] = j
-    return cap, accel, jerk, tw, cenw
+    if arcs and not slip.any():
+        slip = None
+    return cap, accel, jerk, tw, cenw, slip
 
 
 def _round_up32(x):
@@ -753,6 +762,7 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
     weights = np.abs(path.tangents(idx, np.zeros(m)))
     accel_weights = weights.copy()
     cenw = np.zeros((m, 3))
+    slip = np.zeros(m)
     centripetal = np.full(m, np.inf)
     if arc.any():
         a_idx = idx[arc]
@@ -761,40 +771,40 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
         in_plane = np.arange(3)[None, :] != normal[:, None]
         rise = np.abs(program.end[a_idx, normal] - program.start[a_idx, normal])
         La = L[arc]
-        rel_s = program.start[a_idx] - program.center[a_idx]
-        rel_e = program.end[a_idx] - program.center[a_idx]
-        rel_s[rows, normal] = 0.0
-        rel_e[rows, normal] = 0.0
-        r_s, r_e = np.linalg.norm(rel_s, axis=1), np.linalg.norm(rel_e, axis=1)
-        del rel_s, rel_e
-        r_min, r_max = np.minimum(r_s, r_e), np.maximum(r_s, r_e)
-        # The arc as p(phi) = (r(phi) cos phi, r(phi) sin phi, c phi), r = r_s + k phi: a
-        # spiral (k) helix (c), per radian of sweep. The sweep from the in-plane length is good
-        # to O(k²), which only enters the curvature at O(k²) itself.
-        plane_len = np.sqrt(np.maximum(La * La - rise * rise, 0.0))
-        sweep = plane_len / (0.5 * (r_min + r_max))
-        k = np.abs(r_e - r_s) / sweep
-        c = rise / sweep
-        speed2_min = r_min * r_min + k * k + c * c  # |p'(phi)|² at the smallest radius
+        r_s, sweep, dr = _arc_sweep(program, a_idx, normal, rows)
+        r_e = r_s + dr
+        r_max = np.maximum(r_s, r_e)
+        # The path samples an arc as p(f) = c + r(f) (cos phi u + sin phi w) + f rise n with
+        # f = s / L, phi = f sweep, r(f) = r_s + f dr (path.cpp): dp/ds = p'(f) / L and
+        # d²p/ds² = p''(f) / L². On a circle or helix |p'| = L and p'' is the centripetal
+        # term; on a spiral (radii differing by the rounding of the programmed centre) |p'|
+        # varies a little, so the bounds below hold for the samples themselves.
+        plane_rate = np.hypot(r_max * sweep, dr) / La  # in-plane |dp/ds|, largest
+        normal_rate = rise / La
+        bend = np.hypot(2.0 * dr * sweep, r_max * sweep * sweep) / (La * La)  # in-plane |d²p/ds²|
+        # p' and p'' are at right angles only on circles and helices: their cosine here.
+        r_min = np.minimum(r_s, r_e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            skew = np.abs(dr) * r_max * sweep * sweep / (
+                np.hypot(r_min * sweep, dr) * np.hypot(2.0 * dr * sweep, r_min * sweep * sweep)
+            )
+        skew = np.sqrt(1.0 + np.nan_to_num(skew))
         # Worst case over the arc: the tangent's in-plane part turns, so each plane axis may
-        # carry all of it; the normal axis carries the helix rise, steepest at the small radius.
-        cos_pitch = np.sqrt((r_max * r_max + k * k) / (r_max * r_max + k * k + c * c))
-        sin_pitch = c / np.sqrt(speed2_min)
-        w = np.where(in_plane, cos_pitch[:, None], 0.0)
-        w[rows, normal] = sin_pitch
+        # carry all of it; the normal axis carries the helix rise.
+        w = np.where(in_plane, plane_rate[:, None], 0.0)
+        w[rows, normal] = normal_rate
         weights[arc] = w
-        wa = np.where(in_plane, cos_pitch[:, None] / TANGENTIAL_SHARE, 0.0)
-        wa[rows, normal] = sin_pitch
+        # Tangential and centripetal acceleration at (nearly) right angles within the plane:
+        # 0.6² + 0.8² = 1 keeps the in-plane vector, so each plane axis, within the limit.
+        wa = np.where(in_plane, (plane_rate * skew / TANGENTIAL_SHARE)[:, None], 0.0)
+        wa[rows, normal] = normal_rate
         accel_weights[arc] = wa
-        # Curvature |p' x p''| / |p'|³ at the smallest radius (1/r on a circle, r/(r²+c²) on
-        # a helix): the centripetal acceleration is v² times it, on either plane axis at worst.
-        cross2 = 4.0 * c * c * k * k + c * c * r_min * r_min + (2.0 * k * k + r_min * r_min) ** 2
-        curvature = np.sqrt(cross2) / speed2_min**1.5
-        # A spiral helix also accelerates along the normal: z'' = -c v² r k / |p'|⁴.
-        normal_curv = np.minimum(c * k * r_max / (speed2_min * speed2_min), curvature)
-        cw = np.where(in_plane, curvature[:, None], 0.0)
-        cw[rows, normal] = normal_curv
-        cenw[arc] = cw
+        cenw[arc] = np.where(in_plane, bend[:, None], 0.0)
+        # How far the sampled speed at the arc's ends strays from the planned: |p'| / L - 1.
+        lam0 = np.hypot(np.hypot(r_s * sweep, dr), rise) / La
+        lam1 = np.hypot(np.hypot(r_e * sweep, dr), rise) / La
+        slip[arc] = np.maximum(np.abs(lam0 - 1.0), np.abs(lam1 - 1.0))
+        curvature = bend * skew
         plane_accel = np.where(in_plane, amax[None, :], np.inf).min(axis=1)
         # v² * curvature <= share * a: the centripetal acceleration stays in its budget.
         with np.errstate(divide="ignore"):
@@ -809,7 +819,31 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
     accel = _axis_limit(accel_weights, amax)
     jerk = _axis_limit(accel_weights, jmax) if scurve else None
     # Each axis carries |t_i| of the tangential acceleration (an arc's worst case, as for speed).
-    return cap, accel, jerk, weights, cenw
+    return cap, accel, jerk, weights, cenw, slip
+
+
+def _arc_sweep(program, a_idx, normal, rows):
+    """Start radius (mm), signed sweep (rad) and radius change (mm) of arcs, as path.cpp has them."""
+    center = program.center[a_idx].copy()
+    start, end = program.start[a_idx], program.end[a_idx]
+    center[rows, normal] = start[rows, normal]
+    rs = start - center
+    re = end - center
+    re[rows, normal] = 0.0
+    radius = np.linalg.norm(rs, axis=1)
+    dr = np.linalg.norm(re, axis=1) - radius
+    u = rs / radius[:, None]
+    n = np.zeros_like(u)
+    n[rows, normal] = 1.0
+    w = np.cross(n, u)
+    angle = np.arctan2((re * w).sum(axis=1), (re * u).sum(axis=1))
+    cw = program.motion[a_idx] == ARC_CW
+    sweep = np.where(cw, np.where(angle < 0, angle, angle - 2 * np.pi), np.where(angle > 0, angle, angle + 2 * np.pi))
+    full = np.linalg.norm(re - rs, axis=1) <= 1e-9
+    sweep[full] = np.where(cw[full], -2 * np.pi, 2 * np.pi)
+    dr[full] = 0.0
+    sweep += np.where(cw, -2 * np.pi, 2 * np.pi) * program.turns[a_idx]
+    return radius, sweep, dr
 
 
 # --------------------------------------------------------------------------------------------
@@ -828,7 +862,7 @@ class _Corners:
     reserve_out: np.ndarray  # (m,) path length set aside for the coast at the end, mm
 
 
-def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> _Corners:
+def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw, slip) -> _Corners:
     """Speed limit at every junction of consecutive moving blocks, and each block's corner mode.
 
     Implements the corner rule of the module docstring: grbl's junction deviation, the blocks'
@@ -853,7 +887,10 @@ def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw) -> 
     corner = np.empty(m - 1, dtype=bool)
     for a in _chunks(m - 1):
         b = slice(a.start + 1, a.stop + 1)
-        st, grbl = _junction_geometry_chunk(path, idx[a], idx[b], length, amax, machine.junction_deviation)
+        st, grbl = _junction_geometry_chunk(
+            path, idx[a], idx[b], length, amax, machine.junction_deviation,
+            None if slip is None else (slip[a], slip[b]),
+        )
         limited = (st > 0) & np.isfinite(amax)
         with np.errstate(divide="ignore", invalid="ignore"):
             # Coasting on both sides and nothing else within a period (the most a corner can
@@ -1071,16 +1108,22 @@ def _corner_passes(v, step, before, after, amax, ts):
     return _rows(np.logical_and, ok)
 
 
-def _junction_geometry_chunk(path, a, b, length, amax, deviation):
-    """Per-axis |t_in - t_out| (k, 3) and grbl's junction-deviation speed (k,), mm/s."""
+def _junction_geometry_chunk(path, a, b, length, amax, deviation, slip):
+    """Per-axis velocity step per unit speed (k, 3), |t_in - t_out| and the spiral arcs' slip
+    (``slip``: the blocks' before and after, or None), and grbl's junction-deviation speed
+    (k,), mm/s."""
     t_out = path.tangents(a, length[a])
     t_in = path.tangents(b, np.zeros(b.shape[0]))
     cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
     d = t_in - t_out
-    del t_in, t_out
     dn = np.linalg.norm(d, axis=1)
     s = np.sqrt(0.5 * (1.0 + cos_turn))  # cos(alpha / 2)
     np.abs(d, out=d)
+    step = d
+    if slip is not None:
+        # The samples leave a spiral at |p'| / L times the planned speed, not quite 1.
+        step = d + slip[0][:, None] * np.abs(t_out) + slip[1][:, None] * np.abs(t_in)
+    del t_in, t_out
     with np.errstate(divide="ignore", invalid="ignore"):
         # Acceleration along the velocity change t_in - t_out, the axes' limits projected (grbl).
         a_junction = _axis_limit(d / dn[:, None], amax)
@@ -1090,7 +1133,7 @@ def _junction_geometry_chunk(path, a, b, length, amax, deviation):
         v2 = a_junction * deviation * s / one_minus_s
     # Straight on (d = 0) or no acceleration limit (velocity steps allowed): not limited.
     v2 = np.where((dn == 0) | np.isinf(a_junction), np.inf, v2)
-    return d, np.sqrt(v2)
+    return step, np.sqrt(v2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1280,7 +1323,8 @@ def _evaluate_profiles(tau, v0, vp, v1, A, J, t1, tc, t2):
     s[flat] = s_up[flat] + vp[flat] * (tau[flat] - t1[flat])
     v[flat] = vp[flat]
     if down.any():
-        u = tau[down] - t1[down] - tc[down]
+        # tau >= t1 + tc, yet (tau - t1) - tc may round below zero: a jerk phase of inf there.
+        u = np.maximum(tau[down] - t1[down] - tc[down], 0.0)
         base = s_up[down] + vp[down] * tc[down]
         ramping = u < t2[down]
         sd = np.empty(u.shape)
