@@ -166,8 +166,8 @@ class _Writer:
         return "\n".join(self.lines + ["M2", ""])
 
 
-lengths = st.floats(0.002, 40.0).map(lambda x: x)
-feeds = st.floats(2.0, 600.0)
+lengths = st.floats(0.002, 40.0)  # mm
+feeds = st.floats(2.0, 600.0)  # mm/s
 
 
 @st.composite

@@ -5,9 +5,9 @@ The planner turns the program into speed profiles along the exact path (DESIGN.m
 * programmed speed: F (mm/s) for G1/G2/G3, ``length / block_time`` for G93 inverse time,
   the machine's rapid rate for G0; F above ``machine.max_feed`` is clamped (one warning);
 * per-axis velocity, acceleration (and, for S-curves, jerk) limits projected onto each move's
-  direction; arcs use the worst case over the arc (the plane's axes) and a centripetal limit
-  v² κ <= 0.8 a (κ the true curvature: 1/r on a circle, less on a helix), leaving 0.6 a at
-  right angles to it for speeding up and slowing down;
+  direction; arcs use the worst case over the arc (the plane's axes, as the path samples it)
+  and a centripetal limit v² κ <= 0.8 a (κ = 1/r on a circle, less on a helix), leaving 0.6 a
+  at right angles to it for speeding up and slowing down;
 * corner speeds that the sampled reference can follow (below), with grbl's junction deviation
   as a further cap; rest at the program start and end, at dwells, at M0/M1 stops and at
   reversals;
@@ -250,7 +250,8 @@ class PlannedPath:
 
     @property
     def accel(self) -> np.ndarray:
-        """(n,) path acceleration limit of each block, the axes' limits projected, mm/s² (inf: none)."""
+        """(n,) path acceleration limit of each block, mm/s² (inf: none): the axes' limits projected,
+        times the share the block keeps beside its corners' velocity steps (module docstring)."""
         return self._scatter("accel", self._accel, np.inf)
 
     @property
@@ -782,7 +783,8 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
         plane_rate = np.hypot(r_max * sweep, dr) / La  # in-plane |dp/ds|, largest
         normal_rate = rise / La
         bend = np.hypot(2.0 * dr * sweep, r_max * sweep * sweep) / (La * La)  # in-plane |d²p/ds²|
-        # p' and p'' are at right angles only on circles and helices: their cosine here.
+        # p' and p'' are at right angles only on circles and helices; with c the cosine between
+        # them, |A t + C n|² <= (A² + C²)(1 + c): both budgets shrink by sqrt(1 + c).
         r_min = np.minimum(r_s, r_e)
         with np.errstate(divide="ignore", invalid="ignore"):
             skew = np.abs(dr) * r_max * sweep * sweep / (
