@@ -393,3 +393,23 @@ def test_a_sample_on_the_first_instant_of_the_ramp_down_stays_on_the_profile():
     t = s.t[:6]
     np.testing.assert_allclose(s.reference[:6, 0], -(0.5 * 2000.0 * 0.02**2 + 40.0 * (t - 0.02)), atol=1e-9)
     assert_within_limits(pp)
+
+
+@pytest.mark.parametrize("profile", ["trapezoid", "scurve"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        # Line into a quarter circle at a right angle, then a tangent line out.
+        "G21 G90\nG1 F6000 X30\nG3 X40 Y10 I0 J10\nG1 X40 Y60\nM2\n",
+        # Arc into arc: an S (tangent), then a cusp (reversal of the turn, not tangent).
+        "G21 G90\nG1 F6000 X10\nG3 X20 Y10 I0 J10\nG2 X30 Y20 I10 J0\nG3 X30 Y0 I0 J-10\nM2\n",
+        # Helix in each plane, joined by lines at corners.
+        "G21 G90\nG17 G2 F3000 X10 Y0 Z5 I5 J0\nG18 G3 X20 Y0 Z5 I5 K0 P2\nG19 G2 X20 Y10 Z5 J5 K0\n"
+        "G1 X0 Y0 Z0\nM2\n",
+        # Inch program with a small radius (0.05 in) arc between sharp corners.
+        "G20 G90\nG1 F200 X1\nG2 X1.1 Y0 I0.05 J0\nG1 X1.1 Y1\nG1 X0 Y0\nM2\n",
+    ],
+    ids=["line-arc-line", "arc-arc", "helices", "inch"],
+)
+def test_line_arc_and_arc_arc_junctions_hold_every_axis_limit(text, profile):
+    assert_within_limits(plan(parse_gcode(text), MILL.replace(profile=profile)))
