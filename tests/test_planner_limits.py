@@ -399,8 +399,9 @@ def test_a_sample_on_the_first_instant_of_the_ramp_down_stays_on_the_profile():
 @pytest.mark.parametrize(
     "text",
     [
-        # Line into a quarter circle at a right angle, then a tangent line out.
-        "G21 G90\nG1 F6000 X30\nG3 X40 Y10 I0 J10\nG1 X40 Y60\nM2\n",
+        # Line tangent into a quarter circle and out; then a line into one at a right angle.
+        "G21 G90\nG1 F6000 X30\nG3 X40 Y10 I0 J10\nG1 X40 Y60\nG1 X30 Y60\nG3 X20 Y70 I-10 J0\n"
+        "G1 X0 Y70\nM2\n",
         # Arc into arc: an S (tangent), then a cusp (reversal of the turn, not tangent).
         "G21 G90\nG1 F6000 X10\nG3 X20 Y10 I0 J10\nG2 X30 Y20 I10 J0\nG3 X30 Y0 I0 J-10\nM2\n",
         # Helix in each plane, joined by lines at corners.
