@@ -5,19 +5,68 @@ The planner turns the program into speed profiles along the exact path (DESIGN.m
 * programmed speed: F (mm/s) for G1/G2/G3, ``length / block_time`` for G93 inverse time,
   the machine's rapid rate for G0; F above ``machine.max_feed`` is clamped (one warning);
 * per-axis velocity, acceleration (and, for S-curves, jerk) limits projected onto each move's
-  direction; arcs use the worst case over the arc (the plane's axes) and a centripetal limit;
-* corner speeds by junction deviation (as grbl), capped for short blocks by the centripetal
-  limit of the curve they approximate (as Marlin); rest at the program start and end, at
-  dwells, at M0/M1 stops and at reversals;
+  direction; arcs use the worst case over the arc (the plane's axes, as the path samples it)
+  and a centripetal limit v² κ <= 0.8 a (κ = 1/r on a circle, less on a helix), leaving 0.6 a
+  at right angles to it for speeding up and slowing down;
+* corner speeds that the sampled reference can follow (below), with grbl's junction deviation
+  as a further cap; rest at the program start and end, at dwells, at M0/M1 stops and at
+  reversals;
 * look-ahead over the whole program: a backward then a forward pass, so that every block's
   entry and exit speeds are reachable within the block;
 * trapezoidal profiles, or jerk-limited S-curve profiles when ``machine.profile == "scurve"``.
 
-Profiles belong to *runs* of consecutive blocks that start and end with zero acceleration.
-With trapezoids every moving block is its own run (acceleration may jump at a junction). With
-S-curves a run spans every junction whose limit the motion never reaches, so acceleration
-carries across straight-on and gentle junctions instead of falling to zero at every short
-block (which would make a program of short moves crawl).
+Corners
+-------
+The reference is held to the machine's view of it: per axis i and every sample k,
+|R_i(k+1) - 2 R_i(k) + R_i(k-1)| / Ts² <= a_i. That second difference is the axis
+acceleration averaged against the hat kernel H(u) = (Ts - |u|) / Ts² (unit weight) around
+t_k. At a corner the velocity steps by v (t_in - t_out) at the instant t_c the path turns,
+which adds m_i H(t_c - t_k) to axis i, m_i = v |t_in,i - t_out,i|, up to m_i / Ts when a
+sample falls on the corner. Each step is charged against the stretch of time around it free
+of other steps, I_c = [t_c - w, t_c + w] with w = min(Ts, g / 2), g the shorter duration of
+the straight stretches (blocks joined straight on) on either side. As H's mean over any such
+interval is at least (1 - w / (2 Ts)) times its value at the interval's centre, the rule
+
+    v |t_in,i - t_out,i| <= (a_i - n_i) 2 w (1 - w / (2 Ts))     on every axis i,
+
+with n_i the largest acceleration axis i carries within I_c (the neighbours' tangential
+acceleration, and the centripetal v² κ of an arc at the speeds reachable there), keeps every
+second difference within a_i whatever the sampling phase and however many corners share a
+period: the intervals of neighbouring corners do not overlap, and outside them each block
+keeps within its own limits. Two cases bound it:
+
+* an isolated corner between long blocks, w = Ts: v |Δt_i| <= (a_i - n_i) Ts;
+* a fine polyline, g = L / v << Ts: v² |Δt_i| <= (a_i - n_i) L, the per-axis form of
+  Marlin's short-block cap (a polyline of chords L turning by α runs like a circle of radius
+  L / α).
+
+The durations g are bounded below from the corner's own speed v (a stretch of length L is no
+faster than min(cap, sqrt(v² + 2 A L))), so the rule is a condition on v alone that only gets
+harder with v: the limit is the best speed (coasting on both sides, w = Ts, in closed form)
+where that passes, else the largest passing speed by bisection. A block makes room for its
+corners in one of two ways:
+
+* coasting: a block long enough coasts one period (Ts at constant speed) next to a corner that
+  would otherwise leave it less than ``COAST_BELOW_SHARE`` of its acceleration; there n_i is
+  only centripetal and the step gets the whole axis limit (a coast costs about nothing: the
+  block reaches the corner speed one period early);
+* sharing: otherwise the block, with its whole stretch, keeps the share of its path
+  acceleration that its corners at their best speed leave it (at least
+  ``MIN_TANGENTIAL_SHARE``), and the corners get the rest of each axis's limit.
+
+grbl's junction deviation, v² = a δ s / (1 - s) with s = cos(α / 2), and the blocks' caps are
+kept as further caps. Machines without an acceleration limit (the paper's presets) are not
+affected: velocity steps are allowed there and corners are crossed at full feed.
+
+Runs
+----
+Profiles belong to *runs* of consecutive blocks that start and end with zero acceleration (and
+a coast where a corner asks for one). With trapezoids every moving block is its own run
+(acceleration may jump at a junction). With S-curves a run spans every junction whose limit
+the motion never reaches, so acceleration carries across straight-on and gentle junctions
+instead of falling to zero at every short block (which would make a program of short moves
+crawl); it ends at coasts. The sampled jerk is the profile's within a run; corners and arcs'
+ends step the acceleration by design.
 
 The continuous motion is sampled at ``t_k = k Ts`` in chunks (:meth:`PlannedPath.samples`):
 a sample's run is found by binary search over the run end times, its arc length by the run's
@@ -50,8 +99,18 @@ from .program import ARC_CCW, ARC_CW, AXIS_NAMES, DWELL, LINE, RAPID, STOP, Prog
 CENTRIPETAL_SHARE = 0.8
 TANGENTIAL_SHARE = 0.6
 
+#: Least share of its path acceleration a block keeps when it crosses a corner without coasting;
+#: the rest of each axis's limit is left to the corner's velocity step (see the docstring).
+MIN_TANGENTIAL_SHARE = 0.25
+#: A block coasts one control period at a corner (when it is long enough) rather than keep
+#: less than this share of its acceleration for crossing the corner while speeding up.
+COAST_BELOW_SHARE = 0.8
+#: A block coasts at its corners only if it is at least this many times longer than the coasts.
+COAST_ROOM = 1.0
+
 _BISECTION_STEPS = 60  # halves a bracket below 1e-18 of its width: exact in float64
 _CHUNK_BLOCKS = 1 << 18  # blocks per vectorised batch in planning: bounds temporaries
+_CHUNK_CORNERS = 1 << 16  # corners per batch: their (k, 3) temporaries are many
 
 
 @dataclass
@@ -105,6 +164,9 @@ class _Runs:
     t_cruise: np.ndarray  # (r,) cruise duration, s
     t_down: np.ndarray  # (r,) ramp-down duration, s
     start: np.ndarray  # (r,) start time, s
+    coast0: np.ndarray  # (r,) bool: the run coasts one period at v0 before its ramp up
+    coast1: np.ndarray  # (r,) bool: the run coasts one period at v1 after its ramp down
+    ts: float  # the coasts' duration, s
     block_index: np.ndarray  # (m,) int32 program block index of each moving block
     # S-curve plans only (None with trapezoids, whose runs are single blocks):
     cumulative: Optional[np.ndarray] = None  # (m,) path length before each moving block, mm
@@ -113,7 +175,12 @@ class _Runs:
 
     @property
     def duration(self) -> np.ndarray:
-        return self.t_up + self.t_cruise + self.t_down
+        return self.ts * self.coast0 + self.t_up + self.t_cruise + self.t_down + self.ts * self.coast1
+
+    def profile(self, r):
+        """Profile columns of runs r, in the argument order of :func:`_evaluate_runs`."""
+        return (self.v0[r], self.vp[r], self.v1[r], self.accel[r], self.jerk[r],
+                self.t_up[r], self.t_cruise[r], self.t_down[r], self.ts * self.coast0[r], self.ts * self.coast1[r])
 
 
 @dataclass
@@ -183,7 +250,8 @@ class PlannedPath:
 
     @property
     def accel(self) -> np.ndarray:
-        """(n,) path acceleration limit of each block, the axes' limits projected, mm/s² (inf: none)."""
+        """(n,) path acceleration limit of each block, mm/s² (inf: none): the axes' limits projected,
+        times the share the block keeps beside its corners' velocity steps (module docstring)."""
         return self._scatter("accel", self._accel, np.inf)
 
     @property
@@ -265,16 +333,14 @@ class PlannedPath:
                 interior = np.flatnonzero(~runs.anchor[1:m]) + 1  # junctions inside runs
                 if interior.size:
                     rj = r[interior]
-                    tj, vj = _time_at_distance(
-                        runs.block_offset[interior], runs.v0[rj], runs.vp[rj], runs.v1[rj],
-                        runs.accel[rj], runs.jerk[rj], runs.t_up[rj], runs.t_cruise[rj], runs.t_down[rj],
-                    )
+                    tj, vj = _run_time_at_distance(runs.block_offset[interior], *runs.profile(rj))
                     tau0[interior], v_in[interior] = tj, vj
                     tau1[interior - 1], v_out[interior - 1] = tj, vj
             tau1[last] = run_duration
             # A run's speed rises, holds, then falls: a block spanning the end of the ramp up
             # or part of the cruise reaches the run's peak, any other peaks at one of its ends.
-            spans_peak = (tau0 <= runs.t_up[r] + runs.t_cruise[r]) & (tau1 >= runs.t_up[r])
+            up_end = runs.ts * runs.coast0[r] + runs.t_up[r]
+            spans_peak = (tau0 <= up_end + runs.t_cruise[r]) & (tau1 >= up_end)
             peak[idx] = np.where(spans_peak, runs.vp[r], np.maximum(v_in, v_out))
             entry[idx], exit_[idx] = v_in, v_out
             block_start[idx] = runs.start[r] + tau0
@@ -363,10 +429,7 @@ class PlannedPath:
         if moving.size:
             r = run[~dwelling]
             tau = t[moving] - units.start[u[~dwelling]]
-            s, v = _evaluate_profiles(
-                tau, runs.v0[r], runs.vp[r], runs.v1[r], runs.accel[r], runs.jerk[r],
-                runs.t_up[r], runs.t_cruise[r], runs.t_down[r],
-            )
+            s, v = _evaluate_runs(tau, *runs.profile(r))
             j = runs.first[r].astype(np.int64)  # moving-block index of each sample
             if runs.anchor is not None:
                 multi = runs.count[r] > 1
@@ -434,20 +497,34 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     m = idx.shape[0]
     L = length[idx]
     scurve = machine.profile == "scurve"
-    cap, accel, jerk = _block_limits(program, machine, path, idx, length, is_arc, programmed[idx], scurve)
+    cap, accel, jerk, tw, cenw, slip = _block_limits(
+        program, machine, path, idx, length, is_arc, programmed[idx], scurve
+    )
     del programmed
-    limit = _junction_limits(program, machine, path, idx, length, cap)
-    # The exact look-ahead of constant-acceleration profiles: with trapezoids it is the plan,
-    # with S-curves it tells which junction limits the motion actually reaches.
-    v_trap = _look_ahead_trapezoid(limit, L, accel)
+    corners = _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw, slip)
+    del tw, cenw, slip
+    limit = corners.limit
+    accel = accel * corners.share
+    # The look-ahead sees each block without the stretches it coasts through at its corners.
+    free_len = np.maximum(L - corners.reserve_in - corners.reserve_out, 0.0)
+    v_trap = _look_ahead_trapezoid(limit, free_len, accel)
     scurve = scurve and m > 0 and bool(np.isfinite(jerk).any())
 
     if scurve:
+        # Runs end where the motion reaches a junction's limit, judged on the whole block
+        # lengths (an upper bound of any profile inside a run, coasts or not), and at coasts.
+        reserved = corners.reserve_in.any() or corners.reserve_out.any()
+        del free_len
+        if reserved:
+            del v_trap
+            v_trap = _look_ahead_trapezoid(limit, L, accel)
         anchor = _run_boundaries(limit, v_trap, cap)
         del v_trap
+        anchor[1:m] |= corners.coast_out[:-1] | corners.coast_in[1:]
         bounds = np.flatnonzero(anchor)
         first = bounds[:-1]
         count = np.diff(bounds)
+        last = bounds[1:] - 1
         run_len = np.add.reduceat(L, first)
         # Inside a run the profile must respect every block's limits: take the tightest.
         run_cap = np.minimum.reduceat(cap, first)
@@ -456,7 +533,11 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         v_bound = limit[bounds]
         v_bound[:-1] = np.minimum(v_bound[:-1], run_cap)
         v_bound[1:] = np.minimum(v_bound[1:], run_cap)
-        v_bound = _look_ahead_scurve(v_bound, run_len, run_acc, run_jerk)
+        run_free = np.maximum(run_len - corners.reserve_in[first] - corners.reserve_out[last], 0.0)
+        coast0, coast1 = corners.coast_in[first], corners.coast_out[last]
+        del corners, limit, last
+        v_bound = _look_ahead_scurve(v_bound, run_free, run_acc, run_jerk)
+        del run_free
         cumulative = np.zeros(m)
         np.cumsum(L[:-1], out=cumulative[1:])
         block_offset = cumulative - np.repeat(cumulative[first], count)
@@ -468,12 +549,19 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         run_len, run_cap, run_acc, jerk = L, cap, accel, None
         run_jerk = np.broadcast_to(np.inf, (m,))
         v_bound = v_trap
-    del limit
+        coast0, coast1 = corners.coast_in, corners.coast_out
+        del limit, free_len, corners
     nr = first.shape[0]
     v0, v1 = v_bound[:-1].copy(), v_bound[1:].copy()
     del v_bound
-    vp, t_up, t_cruise, t_down = _profiles(run_len, v0, v1, run_cap, run_acc, run_jerk)
-    run_duration = t_up + t_cruise + t_down
+    # One period at constant speed at each coasting corner (none when the corner is crossed at rest).
+    ts = machine.ts
+    coast0 = coast0 & (v0 > 0)
+    coast1 = coast1 & (v1 > 0)
+    ramp_len = np.maximum(run_len - (ts * v0) * coast0 - (ts * v1) * coast1, 0.0)
+    vp, t_up, t_cruise, t_down = _profiles(ramp_len, v0, v1, run_cap, run_acc, run_jerk)
+    del ramp_len
+    run_duration = ts * coast0 + t_up + t_cruise + t_down + ts * coast1
 
     # Timeline: runs and dwells in program order (a dwell always separates runs).
     dwell_idx = np.flatnonzero(motion == DWELL).astype(np.int32)
@@ -500,6 +588,7 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     runs = _Runs(
         first=first.astype(np.int32), count=count.astype(np.int32), v0=v0, vp=vp, v1=v1,
         accel=run_acc, jerk=run_jerk, t_up=t_up, t_cruise=t_cruise, t_down=t_down, start=run_start,
+        coast0=coast0, coast1=coast1, ts=ts,
         block_index=idx, cumulative=cumulative, block_offset=block_offset, anchor=anchor,
     )
     units = _Units(start=unit_start, end=unit_end, run=unit_run, block=unit_block)
@@ -615,24 +704,52 @@ def _axis_limit(weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
     ``limits`` (3,) the axis limits (inf for no limit or an absent axis).
     """
     with np.errstate(divide="ignore", invalid="ignore"):
-        load = (weights / limits).max(axis=1)  # per unit path quantity, the busiest axis
+        load = _rows(np.maximum, weights / limits)  # per unit path quantity, the busiest axis
         return 1.0 / load
 
 
 def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurve):
-    """Speed cap (mm/s), path acceleration (mm/s²) and jerk (mm/s³, None unless S-curve) of moving blocks."""
+    """Per-block limits of the moving blocks.
+
+    Returns ``cap`` (m,) speed cap, mm/s; ``accel`` (m,) path acceleration with the whole axis
+    limits, mm/s²; ``jerk`` (m,) path jerk, mm/s³ (None unless S-curve); ``tw`` (m, 3) float32
+    each axis's share of the path acceleration (|tangent component|, its worst case over an
+    arc), dimensionless; ``cenw`` (m, 3) float32 each axis's centripetal acceleration per
+    squared speed, the worst case over the block, 1/mm (zero on lines; None without arcs);
+    ``slip`` (m,) float32 how far the sampled speed at a spiral arc's ends exceeds or falls
+    short of the planned, relative (zero on lines and true circles; None if zero everywhere).
+    """
     m = idx.shape[0]
     cap = np.empty(m)
     accel = np.empty(m)
     jerk = np.empty(m) if scurve else None
+    # Weights in float32 rounded up (half the memory; an upper bound is all the corner rule needs).
+    tw = np.empty((m, 3), dtype=np.float32)
+    arcs = is_arc[idx].any()
+    cenw = np.zeros((m, 3), dtype=np.float32) if arcs else None
+    slip = np.zeros(m, dtype=np.float32) if arcs else None
     for c0 in range(0, m, _CHUNK_BLOCKS):
         sl = slice(c0, min(c0 + _CHUNK_BLOCKS, m))
-        cap[sl], accel[sl], j = _block_limits_chunk(
+        cap[sl], accel[sl], j, w, cw, sp = _block_limits_chunk(
             program, machine, path, idx[sl], length, is_arc, programmed[sl], scurve
         )
+        tw[sl] = _round_up32(w)
+        if arcs:
+            cenw[sl] = _round_up32(cw)
+            slip[sl] = _round_up32(sp)
         if scurve:
             jerk[sl] = j
-    return cap, accel, jerk
+    if arcs and not slip.any():
+        slip = None
+    return cap, accel, jerk, tw, cenw, slip
+
+
+def _round_up32(x):
+    """x (float64) as the nearest float32 at or above it."""
+    y = x.astype(np.float32)
+    low = y < x
+    y[low] = np.nextafter(y[low], np.float32(np.inf))
+    return y
 
 
 def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed, scurve):
@@ -645,6 +762,8 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
     # Lines: the tangent is constant, each axis carries |t_i| of the path speed/accel/jerk.
     weights = np.abs(path.tangents(idx, np.zeros(m)))
     accel_weights = weights.copy()
+    cenw = np.zeros((m, 3))
+    slip = np.zeros(m)
     centripetal = np.full(m, np.inf)
     if arc.any():
         a_idx = idx[arc]
@@ -653,24 +772,45 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
         in_plane = np.arange(3)[None, :] != normal[:, None]
         rise = np.abs(program.end[a_idx, normal] - program.start[a_idx, normal])
         La = L[arc]
-        cos_pitch = np.sqrt(np.maximum(La * La - rise * rise, 0.0)) / La
-        sin_pitch = rise / La
+        r_s, sweep, dr = _arc_sweep(program, a_idx, normal, rows)
+        r_e = r_s + dr
+        r_max = np.maximum(r_s, r_e)
+        # The path samples an arc as p(f) = c + r(f) (cos phi u + sin phi w) + f rise n with
+        # f = s / L, phi = f sweep, r(f) = r_s + f dr (path.cpp): dp/ds = p'(f) / L and
+        # d²p/ds² = p''(f) / L². On a circle or helix |p'| = L and p'' is the centripetal
+        # term; on a spiral (radii differing by the rounding of the programmed centre) |p'|
+        # varies a little, so the bounds below hold for the samples themselves.
+        plane_rate = np.hypot(r_max * sweep, dr) / La  # in-plane |dp/ds|, largest
+        normal_rate = rise / La
+        bend = np.hypot(2.0 * dr * sweep, r_max * sweep * sweep) / (La * La)  # in-plane |d²p/ds²|
+        # p' and p'' are at right angles only on circles and helices; with c the cosine between
+        # them, |A t + C n|² <= (A² + C²)(1 + c): both budgets shrink by sqrt(1 + c).
+        r_min = np.minimum(r_s, r_e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            skew = np.abs(dr) * r_max * sweep * sweep / (
+                np.hypot(r_min * sweep, dr) * np.hypot(2.0 * dr * sweep, r_min * sweep * sweep)
+            )
+        skew = np.sqrt(1.0 + np.nan_to_num(skew))
         # Worst case over the arc: the tangent's in-plane part turns, so each plane axis may
-        # carry all of it (cos pitch); the normal axis carries the constant helix rise.
-        w = np.where(in_plane, cos_pitch[:, None], 0.0)
-        w[rows, normal] = sin_pitch
+        # carry all of it; the normal axis carries the helix rise.
+        w = np.where(in_plane, plane_rate[:, None], 0.0)
+        w[rows, normal] = normal_rate
         weights[arc] = w
-        wa = np.where(in_plane, cos_pitch[:, None] / TANGENTIAL_SHARE, 0.0)
-        wa[rows, normal] = sin_pitch
+        # Tangential and centripetal acceleration at (nearly) right angles within the plane:
+        # 0.6² + 0.8² = 1 keeps the in-plane vector, so each plane axis, within the limit.
+        wa = np.where(in_plane, (plane_rate * skew / TANGENTIAL_SHARE)[:, None], 0.0)
+        wa[rows, normal] = normal_rate
         accel_weights[arc] = wa
-        # Smallest radius of the arc (a spiral's start and end radii differ a little).
-        rel_s = program.start[a_idx] - program.center[a_idx]
-        rel_e = program.end[a_idx] - program.center[a_idx]
-        rel_s[rows, normal] = 0.0
-        rel_e[rows, normal] = 0.0
-        radius = np.minimum(np.linalg.norm(rel_s, axis=1), np.linalg.norm(rel_e, axis=1))
+        cenw[arc] = np.where(in_plane, bend[:, None], 0.0)
+        # How far the sampled speed at the arc's ends strays from the planned: |p'| / L - 1.
+        lam0 = np.hypot(np.hypot(r_s * sweep, dr), rise) / La
+        lam1 = np.hypot(np.hypot(r_e * sweep, dr), rise) / La
+        slip[arc] = np.maximum(np.abs(lam0 - 1.0), np.abs(lam1 - 1.0))
+        curvature = bend * skew
         plane_accel = np.where(in_plane, amax[None, :], np.inf).min(axis=1)
-        # v² / r <= share * a: the centripetal acceleration stays in its budget.
+        # v² * curvature <= share * a: the centripetal acceleration stays in its budget.
+        with np.errstate(divide="ignore"):
+            radius = 1.0 / curvature
         limit = np.sqrt(CENTRIPETAL_SHARE * plane_accel * radius)
         if scurve:
             # Uniform circular motion has jerk v³ / r²: keep it within the same share.
@@ -680,56 +820,322 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
     cap = np.minimum(np.minimum(programmed, _axis_limit(weights, vmax)), centripetal)
     accel = _axis_limit(accel_weights, amax)
     jerk = _axis_limit(accel_weights, jmax) if scurve else None
-    return cap, accel, jerk
+    # Each axis carries |t_i| of the tangential acceleration (an arc's worst case, as for speed).
+    return cap, accel, jerk, weights, cenw, slip
 
 
-def _junction_limits(program, machine, path, idx, length, cap):
-    """Speed limit at every junction of consecutive moving blocks, mm/s, with rest at both ends.
+def _arc_sweep(program, a_idx, normal, rows):
+    """Start radius (mm), signed sweep (rad) and radius change (mm) of arcs, as path.cpp has them."""
+    center = program.center[a_idx].copy()
+    start, end = program.start[a_idx], program.end[a_idx]
+    center[rows, normal] = start[rows, normal]
+    rs = start - center
+    re = end - center
+    re[rows, normal] = 0.0
+    radius = np.linalg.norm(rs, axis=1)
+    dr = np.linalg.norm(re, axis=1) - radius
+    u = rs / radius[:, None]
+    n = np.zeros_like(u)
+    n[rows, normal] = 1.0
+    w = np.cross(n, u)
+    angle = np.arctan2((re * w).sum(axis=1), (re * u).sum(axis=1))
+    cw = program.motion[a_idx] == ARC_CW
+    sweep = np.where(cw, np.where(angle < 0, angle, angle - 2 * np.pi), np.where(angle > 0, angle, angle + 2 * np.pi))
+    full = np.linalg.norm(re - rs, axis=1) <= 1e-9
+    sweep[full] = np.where(cw[full], -2 * np.pi, 2 * np.pi)
+    dr[full] = 0.0
+    sweep += np.where(cw, -2 * np.pi, 2 * np.pi) * program.turns[a_idx]
+    return radius, sweep, dr
 
-    Returns ``(m + 1,)``: entry 0 is the program start, entry m the end (both zero), entry j
-    the junction between moving blocks j-1 and j. Zero-length moves between them are
-    transparent; a dwell or stop between them brings the machine to rest.
+
+# --------------------------------------------------------------------------------------------
+# Corners
+
+
+@dataclass
+class _Corners:
+    """Junction speed limits and how each moving block makes room for its corners."""
+
+    limit: np.ndarray  # (m + 1,) speed limit at each junction (0: program ends, stops), mm/s
+    share: np.ndarray  # (m,) share of its path acceleration each block may use
+    coast_in: np.ndarray  # (m,) bool: the block coasts one period after its start
+    coast_out: np.ndarray  # (m,) bool: the block coasts one period before its end
+    reserve_in: np.ndarray  # (m,) path length set aside for the coast at the start, mm
+    reserve_out: np.ndarray  # (m,) path length set aside for the coast at the end, mm
+
+
+def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw, slip) -> _Corners:
+    """Speed limit at every junction of consecutive moving blocks, and each block's corner mode.
+
+    Implements the corner rule of the module docstring: grbl's junction deviation, the blocks'
+    caps, and the velocity step charged against its free time and the neighbouring
+    accelerations. Zero-length moves between blocks are transparent; a dwell or stop between
+    them brings the machine to rest. Arguments are the moving blocks' columns of
+    :func:`_block_limits` (caps mm/s, accelerations mm/s², weights).
     """
     m = idx.shape[0]
-    out = np.zeros(m + 1)
+    ts = machine.ts
+    no = np.zeros(m, bool)
+    out = _Corners(
+        limit=np.zeros(m + 1), share=np.broadcast_to(1.0, (m,)), coast_in=no, coast_out=no,
+        reserve_in=np.broadcast_to(0.0, (m,)), reserve_out=np.broadcast_to(0.0, (m,)),
+    )
     if m < 2:
         return out
     amax = _axis_limits(machine, "max_acceleration")
-    for c0 in range(0, m - 1, _CHUNK_BLOCKS):
-        c1 = min(c0 + _CHUNK_BLOCKS, m - 1)
-        a, b = idx[c0:c1], idx[c0 + 1 : c1 + 1]  # the blocks before and after each junction
-        out[c0 + 1 : c1 + 1] = _junction_limits_chunk(machine, path, a, b, length, amax)
-    out[1:m] = np.minimum(out[1:m], np.minimum(cap[:-1], cap[1:]))
+    L = length[idx]
+    steps = np.empty((m - 1, 3))  # |t_in - t_out| per axis: the velocity step per unit speed
+    v_hi = out.limit[1:m]  # the best each junction can do: the limit's upper bound, mm/s
+    corner = np.empty(m - 1, dtype=bool)
+    for a in _chunks(m - 1):
+        b = slice(a.start + 1, a.stop + 1)
+        st, grbl = _junction_geometry_chunk(
+            path, idx[a], idx[b], length, amax, machine.junction_deviation,
+            None if slip is None else (slip[a], slip[b]),
+        )
+        limited = (st > 0) & np.isfinite(amax)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Coasting on both sides and nothing else within a period (the most a corner can
+            # get): v d_i / Ts + v² k_i <= a_i with k_i the arcs' centripetal weight, per axis.
+            d = st / ts
+            if cenw is None:
+                coasting = amax / d
+            else:
+                k = np.maximum(cenw[a], cenw[b])
+                coasting = 2.0 * amax / (d + np.sqrt(d * d + 4.0 * amax * k))
+                del k
+        coasting = _rows(np.minimum, np.where(limited, coasting, np.inf))
+        v_hi[a] = np.minimum(np.minimum(grbl, coasting), np.minimum(cap[a], cap[b]))
+        corner[a] = _rows(np.logical_or, limited)
+        steps[a] = st
+    del st, grbl, limited, d, coasting
     halts = np.cumsum((program.motion == DWELL) | (program.motion == STOP))
-    stop = np.flatnonzero(halts[idx[1:]] != halts[idx[:-1]])
-    out[stop + 1] = 0.0
+    v_hi[halts[idx[1:]] != halts[idx[:-1]]] = 0.0
+    del halts
+    corner &= v_hi > 0
+    if not corner.any():
+        return out
+
+    # Stretches: the blocks between consecutive corners or rests, joined by straight-on
+    # junctions (no velocity step); a corner's free time is its neighbouring stretches'.
+    bounds = np.concatenate(([0], np.flatnonzero(corner | (v_hi == 0)) + 1, [m])).astype(np.int32)
+    # Keep the corners' steps only, compacted in place (chunk by chunk: no second copy).
+    kept = 0
+    for sl in _chunks(m - 1):
+        sel = np.flatnonzero(corner[sl]) + sl.start
+        steps[kept : kept + sel.size] = steps[sel]
+        kept += sel.size
+    steps = steps[:kept]
+    corner = np.flatnonzero(corner).astype(np.int32)
+    first = bounds[:-1]
+    if first.shape[0] == m:  # every junction a corner: the stretches are the blocks
+        stretch_of = None
+        stretches = _Stretches(L=L, cap=cap, accel=accel, tw=tw, cenw=cenw, ts=ts)
+    else:
+        stretch_of = np.repeat(np.arange(first.shape[0], dtype=np.int32), np.diff(bounds))
+        # A stretch's worst case over its blocks (collinear lines agree; tangent arcs may not).
+        stretches = _Stretches(
+            L=np.add.reduceat(L, first), cap=np.maximum.reduceat(cap, first),
+            accel=np.maximum.reduceat(accel, first), tw=np.maximum.reduceat(tw, first, axis=0),
+            cenw=None if cenw is None else np.maximum.reduceat(cenw, first, axis=0), ts=ts,
+        )
+    del bounds
+    s_before = corner if stretch_of is None else stretch_of[corner]
+    s_after = s_before + 1
+    v = v_hi[corner]
+
+    # How much of each neighbour's acceleration the corner leaves at its best speed.
+    share_in = np.ones(m)  # left by the corner at each block's start
+    share_out = np.ones(m)  # left by the corner at each block's end
+    for sl in _chunks(corner.shape[0]):
+        before, after = stretches.sides(s_before[sl]), stretches.sides(s_after[sl])
+        free = _free_time(v[sl], before, after, ts)
+        share_out[corner[sl]] = before.share_left(v[sl], steps[sl], free, amax)
+        share_in[corner[sl] + 1] = after.share_left(v[sl], steps[sl], free, amax)
+    del before, after, free
+
+    # Coast at a corner that would leave too little acceleration, if the block has room.
+    want_in = share_in < COAST_BELOW_SHARE
+    want_out = share_out < COAST_BELOW_SHARE
+    v_in = out.limit[:-1]  # v_hi of the junction before each block (0 at the start)
+    v_out = out.limit[1:]
+    room = L >= (COAST_ROOM * ts) * (np.where(want_in, v_in, 0.0) + np.where(want_out, v_out, 0.0))
+    out.coast_in = want_in & room
+    out.coast_out = want_out & room
+    del want_in, want_out, room
+    out.reserve_in = np.where(out.coast_in, ts * v_in, 0.0)
+    out.reserve_out = np.where(out.coast_out, ts * v_out, 0.0)
+    # A stretch keeps the least share its corners without a coast leave it.
+    share_in[out.coast_in] = 1.0
+    share_out[out.coast_out] = 1.0
+    np.minimum(share_in, share_out, out=share_in)
+    del share_out
+    if stretch_of is None:
+        stretch_share = np.clip(share_in, MIN_TANGENTIAL_SHARE, 1.0)
+        out.share = stretch_share
+    else:
+        stretch_share = np.clip(np.minimum.reduceat(share_in, first), MIN_TANGENTIAL_SHARE, 1.0)
+        out.share = stretch_share[stretch_of]
+    del share_in, stretch_of, first
+
+    # The limit with the modes chosen: the largest speed the rule allows, by bisection where
+    # the best speed does not pass (passing only gets harder with speed).
+    stretches.share = stretch_share
+    coast_before, coast_after = out.coast_out[corner], out.coast_in[corner + 1]
+    for sl in _chunks(corner.shape[0]):
+        before = stretches.sides(s_before[sl], coasting=coast_before[sl])
+        after = stretches.sides(s_after[sl], coasting=coast_after[sl])
+        vc, st = v[sl], steps[sl]
+        bad = np.flatnonzero(~_corner_passes(vc, st, before, after, amax, ts))
+        if bad.size:
+            before, after, st = before.subset(bad), after.subset(bad), st[bad]
+            lo = np.zeros(bad.size)
+            hi = vc[bad]
+            for _ in range(_BISECTION_STEPS):
+                mid = 0.5 * (lo + hi)
+                passes = _corner_passes(mid, st, before, after, amax, ts)
+                lo = np.where(passes, mid, lo)
+                hi = np.where(passes, hi, mid)
+            vc[bad] = lo
+    out.limit[corner + 1] = v
     return out
 
 
-def _junction_limits_chunk(machine, path, a, b, length, amax):
+def _rows(op, x):
+    """op reduced over the 3 columns of x (k, 3): much faster than numpy's reduce along axis 1."""
+    return op(op(x[:, 0], x[:, 1]), x[:, 2])
+
+
+def _chunks(n):
+    for c0 in range(0, n, _CHUNK_CORNERS):
+        yield slice(c0, min(c0 + _CHUNK_CORNERS, n))
+
+
+@dataclass
+class _Stretches:
+    """Blocks between consecutive corners, one entry each: the worst case over their blocks."""
+
+    L: np.ndarray  # (k,) length, mm
+    cap: np.ndarray  # (k,) highest speed cap, mm/s
+    accel: np.ndarray  # (k,) highest full path acceleration, mm/s²
+    tw: np.ndarray  # (k, 3) highest share of the tangential acceleration per axis
+    cenw: Optional[np.ndarray]  # (k, 3) highest centripetal acceleration per axis per squared speed, 1/mm
+    ts: float
+    share: Optional[np.ndarray] = None  # (k,) share of the acceleration kept (None: all)
+
+    def sides(self, stretch, coasting=None):
+        """The stretches on one side of a set of corners; coasting: the adjacent block coasts."""
+        if stretch.shape[0] and stretch[-1] - stretch[0] == stretch.shape[0] - 1:
+            stretch = slice(int(stretch[0]), int(stretch[-1]) + 1)  # consecutive: views, not copies
+        accel = self.accel[stretch]
+        if self.share is not None:
+            accel = accel * self.share[stretch]
+        tw = self.tw[stretch]
+        with np.errstate(invalid="ignore"):
+            tang = accel[:, None] * tw
+        tang[tw == 0] = 0.0  # no acceleration limit (inf) on an axis the stretch does not move
+        return _Sides(
+            L=self.L[stretch], cap=self.cap[stretch], accel=accel, tang=tang,
+            cenw=None if self.cenw is None else self.cenw[stretch], ts=self.ts,
+            coasting=coasting if coasting is not None else np.zeros(accel.shape[0], dtype=bool),
+        )
+
+
+@dataclass
+class _Sides:
+    """One neighbouring stretch (before or after) of each of a set of corners, as columns."""
+
+    L: np.ndarray  # (k,) mm
+    cap: np.ndarray  # (k,) mm/s
+    accel: np.ndarray  # (k,) path acceleration kept, mm/s²
+    tang: np.ndarray  # (k, 3) tangential acceleration per axis, mm/s²
+    cenw: Optional[np.ndarray]  # (k, 3) 1/mm (None: no arcs)
+    ts: float
+    coasting: np.ndarray  # (k,) bool
+
+    def subset(self, sel):
+        return _Sides(
+            L=self.L[sel], cap=self.cap[sel], accel=self.accel[sel], tang=self.tang[sel],
+            cenw=None if self.cenw is None else self.cenw[sel], ts=self.ts, coasting=self.coasting[sel],
+        )
+
+    def top_speed(self, v):
+        """Highest speed anywhere on the stretch when the corner is crossed at v, mm/s."""
+        with np.errstate(invalid="ignore"):
+            return np.minimum(self.cap, np.sqrt(v * v + 2.0 * self.accel * self.L))
+
+    def duration(self, v):
+        """Lower bound of the stretch's duration, s: its coast, or its length at its top speed."""
+        with np.errstate(divide="ignore"):
+            t = self.L / self.top_speed(v)
+        return np.where(self.coasting, np.maximum(t, self.ts), t)
+
+    def near(self, v):
+        """(k, 3) acceleration each axis may see within a period of the corner crossed at v, mm/s²:
+        tangential (none while coasting) plus centripetal at the speeds reachable there."""
+        tang = np.where(self.coasting[:, None], 0.0, self.tang)
+        if self.cenw is None:
+            return tang
+        speed = np.where(self.coasting, v, np.minimum(self.cap, v + self.accel * self.ts))
+        return tang + self.cenw * (speed * speed)[:, None]
+
+    def share_left(self, v, step, free, amax):
+        """Share of the stretch's acceleration the corner at v leaves it (<= 1; < 0: none)."""
+        room = amax[None, :] - step * (v / free)[:, None]
+        if self.cenw is not None:
+            speed = np.minimum(self.cap, v + self.accel * self.ts)
+            room -= self.cenw * (speed * speed)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = room / self.tang
+        limited = (step > 0) & np.isfinite(amax)[None, :]
+        r = np.where(limited & (self.tang > 0), r, np.inf)
+        # An axis the stretch does not accelerate but the corner overloads: sharing cannot help.
+        r = np.where(limited & (self.tang == 0) & (room < 0), -np.inf, r)
+        # A hair below the exact share, so that the corner passes at v despite rounding.
+        return np.minimum(_rows(np.minimum, r) * (1.0 - 1e-12), 1.0)
+
+
+def _free_time(v, before, after, ts):
+    """phi (s): the time around each corner its velocity step is charged against (docstring)."""
+    g = np.minimum(before.duration(v), after.duration(v))
+    w = np.minimum(ts, 0.5 * g)
+    return 2.0 * w * (1.0 - w / (2.0 * ts))
+
+
+def _corner_passes(v, step, before, after, amax, ts):
+    """Whether crossing each corner at v (mm/s) keeps every sampled axis acceleration in its limit."""
+    free = _free_time(v, before, after, ts)
+    near = np.maximum(before.near(v), after.near(v))
+    ok = (step * v[:, None] <= (amax[None, :] - near) * free[:, None]) | (step == 0) | ~np.isfinite(amax)[None, :]
+    return _rows(np.logical_and, ok)
+
+
+def _junction_geometry_chunk(path, a, b, length, amax, deviation, slip):
+    """Per-axis velocity step per unit speed (k, 3), |t_in - t_out| and the spiral arcs' slip
+    (``slip``: the blocks' before and after, or None), and grbl's junction-deviation speed
+    (k,), mm/s."""
     t_out = path.tangents(a, length[a])
     t_in = path.tangents(b, np.zeros(b.shape[0]))
     cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
     d = t_in - t_out
-    del t_in, t_out
     dn = np.linalg.norm(d, axis=1)
     s = np.sqrt(0.5 * (1.0 + cos_turn))  # cos(alpha / 2)
+    np.abs(d, out=d)
+    step = d
+    if slip is not None:
+        # The samples leave a spiral at |p'| / L times the planned speed, not quite 1.
+        step = d + slip[0][:, None] * np.abs(t_out) + slip[1][:, None] * np.abs(t_in)
+    del t_in, t_out
     with np.errstate(divide="ignore", invalid="ignore"):
         # Acceleration along the velocity change t_in - t_out, the axes' limits projected (grbl).
-        a_junction = _axis_limit(np.abs(d) / dn[:, None], amax)
+        a_junction = _axis_limit(d / dn[:, None], amax)
         # 1 - s written as (1 - cos alpha) / (2 (1 + s)) with 1 - cos alpha = |d|² / 2: no
         # cancellation for nearly straight junctions.
         one_minus_s = dn * dn / (4.0 * (1.0 + s))
-        v2 = a_junction * machine.junction_deviation * s / one_minus_s
-        # Short blocks turning by small angles approximate a curve of radius about
-        # L / alpha; junction deviation alone would let such a polyline run far above that
-        # curve's centripetal limit, so cap it as an arc of that radius is (as Marlin does).
-        alpha = 2.0 * np.arcsin(np.minimum(0.5 * dn, 1.0))
-        shorter = np.minimum(length[a], length[b])
-        v2 = np.minimum(v2, CENTRIPETAL_SHARE * a_junction * shorter / alpha)
+        v2 = a_junction * deviation * s / one_minus_s
     # Straight on (d = 0) or no acceleration limit (velocity steps allowed): not limited.
     v2 = np.where((dn == 0) | np.isinf(a_junction), np.inf, v2)
-    return np.sqrt(v2)
+    return step, np.sqrt(v2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -919,7 +1325,8 @@ def _evaluate_profiles(tau, v0, vp, v1, A, J, t1, tc, t2):
     s[flat] = s_up[flat] + vp[flat] * (tau[flat] - t1[flat])
     v[flat] = vp[flat]
     if down.any():
-        u = tau[down] - t1[down] - tc[down]
+        # tau >= t1 + tc, yet (tau - t1) - tc may round below zero: a jerk phase of inf there.
+        u = np.maximum(tau[down] - t1[down] - tc[down], 0.0)
         base = s_up[down] + vp[down] * tc[down]
         ramping = u < t2[down]
         sd = np.empty(u.shape)
@@ -936,6 +1343,33 @@ def _evaluate_profiles(tau, v0, vp, v1, A, J, t1, tc, t2):
         s[down] = sd
         v[down] = vd
     return s, v
+
+
+def _evaluate_runs(tau, v0, vp, v1, A, J, t1, tc, t2, h0, h1):
+    """Arc length (mm) and speed (mm/s) tau s into each run: coast h0 at v0, profile, coast at v1."""
+    u = tau - h0
+    s, v = _evaluate_profiles(np.maximum(u, 0.0), v0, vp, v1, A, J, t1, tc, t2)
+    s += v0 * np.minimum(tau, h0)
+    past = u - (t1 + tc + t2)
+    s += v1 * np.clip(past, 0.0, h1)
+    v[u < 0] = v0[u < 0]
+    return s, v
+
+
+def _run_time_at_distance(s, v0, vp, v1, A, J, t1, tc, t2, h0, h1):
+    """Time (s) at which each run has covered s mm, and the speed (mm/s) there (coasts included)."""
+    d0 = v0 * h0
+    ramp_len = 0.5 * (v0 + vp) * t1 + vp * tc + 0.5 * (vp + v1) * t2
+    tau, v = _time_at_distance(np.clip(s - d0, 0.0, ramp_len), v0, vp, v1, A, J, t1, tc, t2)
+    tau = tau + h0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        early = s < d0
+        tau[early] = (s / v0)[early]
+        late = s > d0 + ramp_len
+        tau[late] = (h0 + t1 + tc + t2 + (s - d0 - ramp_len) / v1)[late]
+    v[early] = v0[early]
+    v[late] = v1[late]
+    return tau, v
 
 
 def _time_at_distance(s, v0, vp, v1, A, J, t1, tc, t2):
