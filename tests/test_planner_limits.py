@@ -36,7 +36,7 @@ GOOD = sorted(p for p in CORPUS.glob("*.ngc") if not p.name.startswith("bad-")) 
 needs_corpus = pytest.mark.skipif(not CORPUS.is_dir(), reason=f"corpus not found at {CORPUS}")
 OWN = sorted((ROOT / "tests" / "programs").glob("*.ngc")) + sorted((ROOT / "gcode").rglob("*.nc"))
 
-MILL = Machine.preset("mill-xyz")
+MILL = Machine.preset("mill-xyz").replace(profile="trapezoid")  # closed forms are trapezoids
 REL = 1e-6
 
 

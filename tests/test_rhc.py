@@ -97,6 +97,10 @@ def test_cpp_step_equals_an_independent_dense_solution_and_the_numpy_recursion(q
         qw, sw = rhc_numpy.stage_weights(Q, S, L, q)
         recursion = rhc_numpy.rhc_input(A_seq, B, w_seq, C_seq, d_seq, qw, sw, Rw, stacked_state(p, v))
         f0 = gain * (reference[1] - reference[0]) if feedforward else 0.0
+        # Exact algebra both: the C++ step and the numpy recursion agree to 1e-9; the
+        # independent oracle, whose problem is found by probing (differences of residuals),
+        # to 1e-8.
+        assert close(u, recursion + f0, REL), (u, recursion + f0)
         assert close(recursion + f0, dense, 1e-8), (recursion, dense)
 
 
@@ -409,7 +413,11 @@ def test_default_rhc_runs_stably_and_beats_p_on_other_presets(preset):
         for spec in (ControllerSpec("rhc", "foot"), ControllerSpec("rhc", "foot", integral=SUGGESTED_INTEGRAL)):
             r = run(program, machine, spec)
             assert r.metrics.command_max_v < 50
-            assert steady(r) < max(p / 5, 1e-9)  # matched axes: a line has no contour error
+            # On the circle a fifth of P's at most. On the line (matched axes) P's contour error is
+            # nil: it only ever lags. The RHC follows the reference along the path and, where it
+            # decelerates, may lead it by its tracking residual, which the stretch (never past the
+            # reference) counts: under 0.1 um.
+            assert steady(r) < max(p / 5, 1e-4)
 
 
 def test_an_unstable_tuning_exits_1_with_one_line_and_writes_no_json(tmp_path, capsys):

@@ -311,6 +311,23 @@ PYBIND11_MODULE(_core, m) {
         .def_readwrite("divergence_bound_mm", &Simulation::divergence_bound_mm)
         .def_property_readonly("lag_window_steps", &Simulation::lag_window_steps,
                                "steps of reference history that bound the foot point's stretch")
+        .def_property_readonly(
+            "corner_errors",
+            [](const Simulation& sim) {
+                const auto& corners = sim.corners();
+                const auto n = static_cast<py::ssize_t>(corners.size());
+                IntArray segment(n);
+                DoubleArray error(n), vertex({n, py::ssize_t(3)});
+                for (py::ssize_t i = 0; i < n; ++i) {
+                    const CornerError& c = corners[static_cast<std::size_t>(i)];
+                    segment.mutable_data()[i] = c.segment;
+                    error.mutable_data()[i] = c.error;
+                    for (int j = 0; j < 3; ++j) vertex.mutable_data()[3 * i + j] = c.vertex[j];
+                }
+                return py::make_tuple(segment, vertex, error);
+            },
+            "The path's corners so far: (segment (m,) the feed move ending at each, vertex (m, 3) mm,\n"
+            "error (m,) least distance from the vertex to the tool's path, mm; inf before it is reached).")
         .def(
             "run",
             [](Simulation& sim, const Eigen::Ref<const RowMatrix>& reference, const Eigen::Ref<const RowMatrix>& tangent,

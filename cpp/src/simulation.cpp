@@ -42,9 +42,10 @@ Simulation::Simulation(MachineModel machine, std::shared_ptr<const Path> path, s
          {&position_, &velocity_, &measured_position_, &measured_velocity_, &command_, &u_, &previous_reference_})
         v->setZero(q_);
     if (path_) {
-        const int window = lag_window_steps_of(machine_);
-        true_feet_ = FootTracker(path_.get(), window);
-        measured_feet_ = FootTracker(path_.get(), window);
+        lag_window_ = lag_window_steps_of(machine_);
+        true_feet_ = FootTracker(path_.get(), lag_window_);
+        measured_feet_ = FootTracker(path_.get(), lag_window_);
+        find_corners();
     }
     controller_->reset(machine_);
     reset(AxisVector::Zero(q_));
@@ -65,6 +66,61 @@ void Simulation::reset(const AxisVector& position, int first_segment, double fir
     }
     feet_equal_ = true;
     have_previous_reference_ = false;
+    for (CornerError& c : corners_) c.error = std::numeric_limits<double>::infinity();
+    watch_first_ = watch_next_ = 0;
+    recent_count_ = recent_next_ = 0;
+}
+
+void Simulation::find_corners() {
+    corners_.clear();
+    const int n = path_->size();
+    const double cos_limit = std::cos(kCornerAngle);
+    for (int i = 0; i + 1 < n; ++i) {
+        const Segment& a = path_->segment(i);
+        if (a.role != MotionRole::feed || a.length <= 0) continue;
+        // The next moving block, across dwells and stops (which stand at the vertex).
+        int j = i + 1;
+        while (j < n && path_->segment(j).role == MotionRole::still) ++j;
+        if (j >= n || path_->segment(j).role != MotionRole::feed) continue;
+        const Segment& b = path_->segment(j);
+        const double turn = a.tangent(a.length).dot(b.tangent(0.0));
+        if (turn < cos_limit) corners_.push_back(CornerError{i, a.end, std::numeric_limits<double>::infinity()});
+    }
+    watch_until_.assign(corners_.size(), 0);
+}
+
+namespace {
+// Distance from point v to the straight piece from a to b, mm.
+double distance_to_piece(const Vector3& v, const Vector3& a, const Vector3& b) {
+    const Vector3 d = b - a;
+    const double length2 = d.squaredNorm();
+    const double t = length2 > 0 ? std::clamp((v - a).dot(d) / length2, 0.0, 1.0) : 0.0;
+    return (a + t * d - v).norm();
+}
+}  // namespace
+
+void Simulation::watch_corners(int reference_segment) {
+    const Vector3 tool = embed(position_);
+    const Vector3 last = recent_count_ ? recent_[(recent_next_ + kRecentSteps - 1) % kRecentSteps] : tool;
+    // Newly reached: measure the tool's last few steps too (it may lead the reference).
+    while (watch_next_ < corners_.size() && corners_[watch_next_].segment < reference_segment) {
+        CornerError& c = corners_[watch_next_];
+        for (int r = 1; r < recent_count_; ++r) {
+            const Vector3& a = recent_[(recent_next_ + kRecentSteps - 1 - r) % kRecentSteps];
+            const Vector3& b = recent_[(recent_next_ + kRecentSteps - r) % kRecentSteps];
+            c.error = std::min(c.error, distance_to_piece(c.vertex, a, b));
+        }
+        watch_until_[watch_next_] = steps_ + lag_window_;
+        ++watch_next_;
+    }
+    for (std::size_t i = watch_first_; i < watch_next_; ++i) {
+        CornerError& c = corners_[i];
+        c.error = std::min(c.error, distance_to_piece(c.vertex, last, tool));
+    }
+    while (watch_first_ < watch_next_ && watch_until_[watch_first_] <= steps_) ++watch_first_;
+    recent_[recent_next_] = tool;
+    recent_next_ = (recent_next_ + 1) % kRecentSteps;
+    recent_count_ = std::min(recent_count_ + 1, kRecentSteps);
 }
 
 Vector3 Simulation::embed(const AxisVector& position) const {
@@ -190,6 +246,7 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         double contour = std::numeric_limits<double>::quiet_NaN();
         if (path_) {
             contour = measure_contour(segment[k], arc[k], want_foot);
+            if (!corners_.empty()) watch_corners(segment[k]);
             ctx.foot = want_foot ? (feet_equal_ ? &true_feet_.foot() : &measured_feet_.foot()) : nullptr;
         }
         ctx.k = steps_;

@@ -17,7 +17,11 @@ class Metrics:
     (G1-G3) only; ``contour_error_max_steady_mm`` is the largest contour error over the
     feed-move samples in the second half of the total feed-move time: the steady state the
     paper reports (0 when the program has no feed move). ``end_error_mm`` is how far from the
-    program's end point the tool settled. ``spectral_radius`` is the rhc tuning's linear
+    program's end point the tool settled. ``corner_error_max_mm`` is the largest distance from
+    a programmed corner (two feed moves meeting at an angle) to the tool's path, at G-code line
+    ``corner_line`` (0 without corners): how far the tool rounded a corner off, which the
+    contour error, measured from the tool to the path, cannot see; the line is the move that ends
+    at that corner. ``spectral_radius`` is the rhc tuning's linear
     closed-loop check on the machine (None for other controllers), and ``unstable`` marks a
     run simulated with ``force`` although the check failed.
     """
@@ -36,6 +40,8 @@ class Metrics:
     tracking_error_max_mm: float
     command_max_v: float
     end_error_mm: float = 0.0
+    corner_error_max_mm: float = 0.0
+    corner_line: int = 0
     spectral_radius: float | None = None
     unstable: bool = False
 

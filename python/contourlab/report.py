@@ -11,6 +11,7 @@ _COLUMNS = (
     ("contour steady", "contour_error_max_steady_mm", "{:.4g}"),
     ("tracking max", "tracking_error_max_mm", "{:.4g}"),
     ("command max", "command_max_v", "{:.4g}"),
+    ("corner max", "corner_error_max_mm", "{:.4g}"),
     ("end error", "end_error_mm", "{:.2g}"),
     ("wall", "wall_time_s", "{:.3f}"),
 )
@@ -25,7 +26,7 @@ def metrics_table(rows: list[Metrics], extra: list[tuple[str, list[str]]] | None
     """A table, one row per run: contour error max/RMS/steady (mm), tracking max (mm),
     command max (V), wall time (s); ``extra`` prepends (header, values) columns."""
     headers = [h for h, _, _ in _COLUMNS]
-    units = ["", "mm", "mm", "mm", "mm", "V", "mm", "s"]
+    units = ["", "mm", "mm", "mm", "mm", "V", "mm", "mm", "s"]
     body = []
     for m in rows:
         cells = [_label(m)] + [fmt.format(getattr(m, attr)) for _, attr, fmt in _COLUMNS[1:]]

@@ -248,6 +248,9 @@ def simulate(
             time_s=done * machine.ts, step=done, line=line,
         )
     ce_max, ce_rms, ce_steady = contour_statistics(acc.contour_error, acc.feed_move)
+    corner_segment, _, corner_error = sim.corner_errors
+    reached = np.isfinite(corner_error)
+    worst_corner = int(np.argmax(np.where(reached, corner_error, -1.0))) if reached.any() else -1
     metrics = Metrics(
         program=str(program.filename or "<program>"),
         controller=spec.name,
@@ -263,6 +266,8 @@ def simulate(
         tracking_error_max_mm=acc.tracking_max,
         command_max_v=acc.command_max,
         end_error_mm=end_error,
+        corner_error_max_mm=float(corner_error[worst_corner]) if worst_corner >= 0 else 0.0,
+        corner_line=int(program.line[corner_segment[worst_corner]]) if worst_corner >= 0 else 0,
         spectral_radius=check.radius if check else None,
         unstable=bool(check and not check.stable),
     )

@@ -51,6 +51,17 @@ struct SimulationOutput {
     double* foot_arc = nullptr;       ///< and arc length within it, mm (n)
 };
 
+/// A programmed corner and how close the tool came to it: the corner error, the measure the
+/// contour error cannot give (docs/design.md section 4.5). A tool that rounds a corner stays
+/// near the path at every instant (near the first leg, then near the second) and yet never
+/// reaches the corner's vertex; the distance from the vertex to the tool's path is what the
+/// part shows.
+struct CornerError {
+    int segment = 0;        ///< the feed move that ends at the corner
+    Vector3 vertex = Vector3::Zero();  ///< the corner, mm
+    double error = 0;       ///< least distance from the vertex to the tool's path so far, mm (inf before the reference reaches it)
+};
+
 /// One simulation of one machine under one controller along one path.
 class Simulation {
 public:
@@ -86,6 +97,15 @@ public:
     double time() const { return static_cast<double>(steps_) * machine_.ts; }
     /// Current true axis positions, mm.
     const AxisVector& position() const { return position_; }
+    /// Every corner of the path (a junction of two feed moves that turns by more than
+    /// kCornerAngle), in path order, with its error so far: the least distance from the vertex
+    /// to the tool's path (the straight pieces between the true positions of consecutive
+    /// steps) from a few steps before the reference reaches it until a lag window after.
+    const std::vector<CornerError>& corners() const { return corners_; }
+
+    /// Junctions that turn by less than this (rad) are not corners: a tool cannot round them
+    /// off without the contour error seeing it.
+    static constexpr double kCornerAngle = 0.035;
 
     /// Tracking error (mm) beyond which a run counts as diverged, on machines with an axis
     /// that has no following-error limit.
@@ -104,6 +124,11 @@ private:
     bool within_limits(const double* reference, SimulationStatus& status) const;
     // Hold Vc over the period and integrate every plant.
     void integrate(double t);
+    // The corners of the path, found once.
+    void find_corners();
+    // Corners the reference has reached join the watched ones; every watched corner measures
+    // the tool's latest stretch of path; those a lag window old are done.
+    void watch_corners(int reference_segment);
 
     MachineModel machine_;
     std::shared_ptr<const Path> path_;
@@ -124,6 +149,15 @@ private:
     bool have_previous_reference_ = false;
     bool any_ferror_ = false;
     AxisVector position_, velocity_, measured_position_, measured_velocity_, command_, u_, previous_reference_;
+    // Corners: those in [watch_first_, watch_next_) are watched, until step watch_until_[i].
+    std::vector<CornerError> corners_;
+    std::vector<long> watch_until_;
+    std::size_t watch_first_ = 0, watch_next_ = 0;
+    int lag_window_ = 0;
+    // The tool's last few positions (XYZ), for corners the tool reaches before the reference.
+    static constexpr int kRecentSteps = 16;
+    Vector3 recent_[kRecentSteps];
+    int recent_count_ = 0, recent_next_ = 0;
     std::mt19937_64 rng_;
     std::normal_distribution<double> noise_{0.0, 1.0};
 };
