@@ -1,18 +1,14 @@
 """The simulation releases the GIL: other Python threads run, and two simulations run at once.
 
-No timed assertions: the checks compare counts and CPU-time ratios measured in the same
-process, with margins wide enough for a loaded machine.
+No timed assertions: what the main thread observes (the simulations' published step counts,
+part-way) is the proof, so a loaded machine or a single CPU changes nothing.
 """
 
 from __future__ import annotations
 
-import os
-import sys
 import threading
-import time
 
 import numpy as np
-import pytest
 
 from contourlab import _core
 from contourlab.machine import Machine
@@ -46,54 +42,39 @@ def run_once(sim, reference, tangent, segment, arc, n):
 
 
 def test_python_thread_runs_while_a_simulation_runs():
-    """While one thread is inside Simulation.run, the main thread's Python loop keeps going.
+    """While one thread is inside Simulation.run, the main thread runs Python.
 
-    If run() held the GIL the main thread could not execute a single bytecode until it
-    returned, except in the one switch interval before the worker gets into run(). The main
-    thread's CPU time while the worker is inside run() is compared with the call's duration.
+    The proof is by what the main thread sees, not by how long anything takes: the simulation
+    publishes its step count as it goes, and the main thread, reading it in a loop, sees it
+    strictly between the call's first and last step. Were the GIL held for the whole call, the
+    main thread could not execute a bytecode until it returned, and would only ever see 0 or n.
     """
-    args = long_simulation()
-    inside = threading.Event()
-    done = threading.Event()
-    duration = []
-
-    def worker():
-        inside.set()
-        t0 = time.perf_counter()
-        run_once(*args)
-        duration.append(time.perf_counter() - t0)
-        done.set()
-
-    thread = threading.Thread(target=worker)
+    sim, reference, tangent, segment, arc, n = long_simulation()
+    sim.reset(reference[0].copy(), 0, 0.0)
+    seen = set()
+    thread = threading.Thread(target=lambda: sim.run(reference, tangent, segment, arc, n))
     thread.start()
-    inside.wait()
-    counter = 0
-    c0 = time.thread_time()
-    while not done.is_set():
-        counter += 1
-    main_cpu = time.thread_time() - c0
+    while thread.is_alive():
+        seen.add(sim.steps_done)
     thread.join()
-    assert counter > 0
-    switch = sys.getswitchinterval()
-    assert duration[0] > 10 * switch, "the simulation is too short to tell (a much faster machine)"
-    # Held, the GIL would leave the main thread about one switch interval of the call; released,
-    # the main thread spins through all of it (on the other CPU, or sharing one).
-    assert main_cpu > 0.2 * duration[0], (main_cpu, duration[0], counter)
+    assert sim.steps_done == n
+    inside = {s for s in seen if 0 < s < n}
+    assert len(inside) >= 2, sorted(seen)[:10]
 
 
-@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two CPUs")
 def test_two_threads_simulate_at_once():
-    """Two threads each running a long simulation use more than one CPU at a time."""
+    """Two threads each inside Simulation.run at the same moment: the main thread sees both
+    simulations part-way at once (again by their published step counts, not by timing)."""
     sims = [long_simulation() for _ in range(2)]
-    ratios = []
-    for _ in range(3):  # the best of three: another process may hold a CPU for a while
-        threads = [threading.Thread(target=run_once, args=s) for s in sims]
-        c0, t0 = time.process_time(), time.perf_counter()
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        ratios.append((time.process_time() - c0) / (time.perf_counter() - t0))
-        if ratios[-1] > 1.3:
-            break
-    assert max(ratios) > 1.3, ratios
+    for s in sims:
+        s[0].reset(s[1][0].copy(), 0, 0.0)
+    threads = [threading.Thread(target=lambda s=s: s[0].run(*s[1:])) for s in sims]
+    both = 0
+    for t in threads:
+        t.start()
+    while any(t.is_alive() for t in threads):
+        a, b = (s[0].steps_done for s in sims)
+        both += 0 < a < sims[0][5] and 0 < b < sims[1][5]
+    for t in threads:
+        t.join()
+    assert both > 0

@@ -57,6 +57,7 @@ void Simulation::reset(const AxisVector& position, int first_segment, double fir
     position_ = position;
     velocity_.setZero();
     steps_ = 0;
+    progress_.store(0, std::memory_order_relaxed);
     rng_.seed(machine_.seed);
     noise_.reset();
     controller_->reset(machine_);
@@ -283,6 +284,7 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         for (int i = 0; i < q_; ++i) previous_reference_[i] = ref[i];
         have_previous_reference_ = true;
         ++steps_;
+        progress_.store(steps_, std::memory_order_relaxed);
     }
     status.steps_done = n;
     return status;

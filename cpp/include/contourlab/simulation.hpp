@@ -4,6 +4,7 @@
 /// hold the command and integrate every axis's plant by RK4 sub-steps; measure the true
 /// contour error against the exact path. Runs in chunks so long programs stream.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -92,7 +93,9 @@ public:
     const MachineModel& machine() const { return machine_; }
     const Controller& controller() const { return *controller_; }
     int horizon() const { return controller_->horizon(); }
-    long steps_done() const { return steps_; }
+    /// Steps simulated since reset(); safe to read from another thread while run() goes on
+    /// (it moves step by step), which is how a caller sees progress inside one long call.
+    long steps_done() const { return progress_.load(std::memory_order_relaxed); }
     /// Simulated time, s.
     double time() const { return static_cast<double>(steps_) * machine_.ts; }
     /// Current true axis positions, mm.
@@ -138,6 +141,7 @@ private:
     int substeps_ = 1;
     double h_ = 0;
     long steps_ = 0;
+    std::atomic<long> progress_{0};  // steps_, published for other threads
     std::vector<AxisPlantState> states_;
     // Per axis: whole-period map of a disturbance-free plant (linear_[i]), else RK4 sub-steps.
     std::vector<PlantPeriodMap> period_;
