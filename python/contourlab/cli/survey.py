@@ -110,9 +110,16 @@ def summary_table(result) -> str:
     body = [[s.controller, str(s.finished), str(s.wins), f"{s.worst_ratio:.3g}", f"{s.median_ratio:.3g}",
              str(s.faults), s.worst_program] for s in summary(result)]
     text = _grid(f"summary over {len(result.programs)} programs", headers, body)
-    failed = [r for r in result.rows if r.status != "ok"]
-    if failed:
-        text += "\nfailed runs:\n" + "\n".join(f"  {r.program} under {r.controller}: {r.message}" for r in failed)
+    unreadable = {}
+    for r in result.rows:
+        if r.status == "error" and all(x.status == "error" for x in result.rows if x.program == r.program):
+            unreadable.setdefault(r.program, r.message)
+    if unreadable:
+        text += "\nprograms not run (they could not be read or planned):\n" + "\n".join(
+            f"  {m}" for m in unreadable.values())
+    faults = [r for r in result.rows if r.status != "ok" and r.program not in unreadable]
+    if faults:
+        text += "\nruns that failed:\n" + "\n".join(f"  {r.program} under {r.controller}: {r.message}" for r in faults)
     return text
 
 
