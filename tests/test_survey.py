@@ -56,7 +56,7 @@ def test_survey_rows_equal_single_runs_and_the_summary_counts_them(folder):
             best = min(result.value(prog, s.label) for s in specs)
             ratios.append(result.value(prog, spec.label) / best)
         s = by_label[spec.label]
-        assert s.finished == 2 and s.faults == 1
+        assert s.finished == 2 and s.faults == 0  # the unreadable program is nobody's fault
         assert s.wins == sum(r == 1.0 for r in ratios)
         assert s.worst_ratio == pytest.approx(max(ratios))
     assert by_label["rhc-foot"].wins == 2  # the RHC is best on both

@@ -200,7 +200,8 @@ class ControllerSummary:
     median_ratio : float
         Median of that ratio over the programs.
     faults : int
-        Its runs that stopped, ended wrong or could not start.
+        Its runs that stopped, ended wrong or could not start, on programs another controller
+        finished (a program nobody could read is the program's fault, not the controller's).
     """
 
     controller: str
@@ -224,7 +225,8 @@ def summary(result: SurveyResult, key: str = "contour_error_max_mm") -> list[Con
         best[prog] = min(finite) if finite else math.nan
     for c in result.controllers:
         ratios, wins, finished = [], 0, 0
-        faults = sum(1 for r in result.rows if r.controller == c and r.status != "ok")
+        faults = sum(1 for r in result.rows
+                     if r.controller == c and r.status != "ok" and math.isfinite(best[r.program]))
         worst, worst_prog = 1.0, ""
         for prog in result.programs:
             v = result.value(prog, c, key)
