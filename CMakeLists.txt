@@ -1,10 +1,11 @@
 cmake_minimum_required(VERSION 3.18)
 
-if(DEFINED SKBUILD_PROJECT_NAME)
-  project(${SKBUILD_PROJECT_NAME} VERSION ${SKBUILD_PROJECT_VERSION} LANGUAGES CXX)
-else()
-  project(contourlab VERSION 0.1.0 LANGUAGES CXX)
-endif()
+# The version is written once, in cpp/include/contourlab/version.hpp: CMake reads it here,
+# scikit-build-core reads it for the wheel (pyproject.toml), Python gets it from _core.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/cpp/include/contourlab/version.hpp" _contourlab_version_line
+     REGEX "kVersion = \"[0-9.]+\"")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" _contourlab_version "${_contourlab_version_line}")
+project(contourlab VERSION ${_contourlab_version} LANGUAGES CXX)
 
 option(CONTOURLAB_BUILD_PYTHON "Build the pybind11 module contourlab._core" OFF)
 option(CONTOURLAB_BUILD_TESTS "Build the C++ unit tests (ctest)" ON)

@@ -44,16 +44,17 @@ Path path_from_columns(const py::array_t<std::int8_t, py::array::c_style | py::a
     for (py::ssize_t i = 0; i < n; ++i) {
         const Vector3 a(s(i, 0), s(i, 1), s(i, 2));
         const Vector3 b(e(i, 0), e(i, 1), e(i, 2));
-        const int kind = m(i);
-        if (kind == 2 || kind == 3) {
+        const auto kind = static_cast<BlockMotion>(m(i));
+        if (kind == BlockMotion::arc_cw || kind == BlockMotion::arc_ccw) {
             try {
-                segments.push_back(Segment::make_arc(a, b, Vector3(c(i, 0), c(i, 1), c(i, 2)), ax(i), kind == 2, tu(i)));
+                segments.push_back(Segment::make_arc(a, b, Vector3(c(i, 0), c(i, 1), c(i, 2)), ax(i),
+                                                     kind == BlockMotion::arc_cw, tu(i)));
             } catch (const Error& err) {
                 throw Error("path: block " + std::to_string(i) + ": " + err.what());
             }
-        } else if (kind == 0 || kind == 1) {
+        } else if (kind == BlockMotion::rapid || kind == BlockMotion::line) {
             segments.push_back(Segment::make_line(a, b));
-            if (kind == 0) segments.back().role = MotionRole::rapid;
+            if (kind == BlockMotion::rapid) segments.back().role = MotionRole::rapid;
         } else {
             segments.push_back(Segment::make_line(a, a));  // dwell or stop: stands still
             segments.back().role = MotionRole::still;
@@ -174,6 +175,14 @@ PYBIND11_MODULE(_core, m) {
         .def_property_readonly("lag_time_constant", &MachineModel::lag_time_constant,
                                "time constant of the slowest P loop, 1 / min(Kp kv), s");
 
+    py::enum_<BlockMotion>(m, "BlockMotion", "Kinds of program block, the values of Program.motion.")
+        .value("rapid", BlockMotion::rapid)
+        .value("line", BlockMotion::line)
+        .value("arc_cw", BlockMotion::arc_cw)
+        .value("arc_ccw", BlockMotion::arc_ccw)
+        .value("dwell", BlockMotion::dwell)
+        .value("stop", BlockMotion::stop);
+
     py::enum_<MotionRole>(m, "MotionRole", "What a segment's block does: feed (G1-G3), rapid (G0), still.")
         .value("feed", MotionRole::feed)
         .value("rapid", MotionRole::rapid)
@@ -207,7 +216,7 @@ PYBIND11_MODULE(_core, m) {
         .def(py::init<std::vector<Segment>>(), py::arg("segments"))
         .def_static("from_columns", &path_from_columns, py::arg("motion"), py::arg("start"), py::arg("end"),
                     py::arg("center"), py::arg("normal_axis"), py::arg("turns"),
-                    "Build from a Program's columns (motion kinds 0 G0, 1 G1, 2 G2, 3 G3, others stand still).")
+                    "Build from a Program's columns (motion: BlockMotion values; dwells and stops stand still).")
         .def("__len__", &Path::size)
         .def("segment", &Path::segment, py::arg("index"), py::return_value_policy::copy)
         .def_property_readonly("length", &Path::length, "total length, mm")

@@ -15,13 +15,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Block kinds, the values of :attr:`Program.motion`.
-RAPID = 0  #: G0 straight line at the machine's rapid rate
-LINE = 1  #: G1 straight line at the programmed feed
-ARC_CW = 2  #: G2 clockwise (helical) arc about the plane normal
-ARC_CCW = 3  #: G3 counter-clockwise (helical) arc about the plane normal
-DWELL = 4  #: G4 dwell: zero length, holds for ``dwell`` seconds
-STOP = 5  #: M0/M1 program stop: zero length, zero time, speed goes to zero
+from . import _core
+
+#: Block kinds, the values of :attr:`Program.motion`, defined once in the core
+#: (cpp/include/contourlab/block_motion.hpp).
+RAPID = int(_core.BlockMotion.rapid)  #: G0 straight line at the machine's rapid rate
+LINE = int(_core.BlockMotion.line)  #: G1 straight line at the programmed feed
+ARC_CW = int(_core.BlockMotion.arc_cw)  #: G2 clockwise (helical) arc about the plane normal
+ARC_CCW = int(_core.BlockMotion.arc_ccw)  #: G3 counter-clockwise (helical) arc about the plane normal
+DWELL = int(_core.BlockMotion.dwell)  #: G4 dwell: zero length, holds for ``dwell`` seconds
+STOP = int(_core.BlockMotion.stop)  #: M0/M1 program stop: zero length, zero time, speed goes to zero
 
 #: Index of the plane normal in X, Y, Z for G17, G18, G19.
 PLANE_NORMAL = {17: 2, 18: 1, 19: 0}

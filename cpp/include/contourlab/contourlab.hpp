@@ -3,6 +3,7 @@
 /// Everything an embedder needs: `#include <contourlab/contourlab.hpp>`.
 
 #include "contourlab/axis_model.hpp"
+#include "contourlab/block_motion.hpp"
 #include "contourlab/contour_estimator.hpp"
 #include "contourlab/controller.hpp"
 #include "contourlab/cross_coupled_controller.hpp"
