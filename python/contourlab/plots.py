@@ -17,114 +17,25 @@ from typing import Sequence
 import numpy as np
 
 from .output import write_atomic
-from .recording import controller_color, controller_names, sample_program_path
+from .presentation import (
+    COORDINATES,
+    MAGNIFIED_MAX_POINTS as PLOT_MAX_PATH_POINTS,
+    controller_color,
+    controller_names,
+    drawing_extent,
+    error_magnification,
+    format_magnification,
+    magnified_path,
+    main_plane,
+    nice_magnification,
+    plane_name,
+    sample_program_path,
+)
 
-#: Most actual-path samples drawn per controller (evenly spaced; each is an exact sample).
-PLOT_MAX_PATH_POINTS = 40_000
+__all__ = ["plot_runs", "magnified_path", "nice_magnification", "PLOT_MAX_PATH_POINTS"]
+
 #: Most points of a contour-error curve (longer runs are drawn as the maximum per bin of steps).
 PLOT_MAX_SERIES_POINTS = 20_000
-#: Share of the drawn path's extent that the magnified error should span.
-MAGNIFIED_SHARE = 0.06
-#: Percentile of the feed-move contour error that MAGNIFIED_SHARE applies to.
-MAGNIFY_PERCENTILE = 95.0
-#: Share of the extent the magnified peak error may reach at most.
-PEAK_SHARE = 0.25
-
-_AXES = "XYZ"
-
-
-def nice_magnification(error_mm: float, extent_mm: float, share: float = MAGNIFIED_SHARE) -> float:
-    """A 1-2-5 magnification that makes ``error_mm`` about ``share`` of ``extent_mm``.
-
-    Parameters
-    ----------
-    error_mm : float
-        Largest error to show, mm.
-    extent_mm : float
-        Size of the drawing, mm.
-    share : float
-        Target fraction of the extent.
-
-    Returns
-    -------
-    float
-        At least 1 (errors are never shrunk); 1 when there is no error or no extent.
-    """
-    if not (error_mm > 0 and extent_mm > 0 and math.isfinite(error_mm)):
-        return 1.0
-    raw = share * extent_mm / error_mm
-    if raw <= 1.0:
-        return 1.0
-    e = math.floor(math.log10(raw))
-    for m in (5.0, 2.0, 1.0):
-        if m * 10**e <= raw:
-            return m * 10**e
-    return 10.0**e
-
-
-def _format_magnification(m: float) -> str:
-    return f"{m:.0f}" if m >= 1 and m < 1e6 else f"{m:.0e}"
-
-
-def _plane(points: np.ndarray) -> tuple[int, int]:
-    """The two coordinates (of X, Y, Z) in which the path spreads most, in XYZ order."""
-    if points.shape[0] == 0:
-        return 0, 1
-    extent = points.max(axis=0) - points.min(axis=0)
-    a, b = sorted(np.argsort(-extent, kind="stable")[:2])
-    return int(a), int(b)
-
-
-def _positions3(run, machine, pad: np.ndarray) -> np.ndarray:
-    """(n, 3) X, Y, Z of a run's actual positions; coordinates without an axis padded."""
-    coords = list(machine.path_coordinates)
-    out = np.empty((run.position.shape[0], 3))
-    for c in range(3):
-        out[:, c] = run.position[:, coords.index(c)] if c in coords else pad[c]
-    return out
-
-
-def magnified_path(planned, run, magnification: float, max_points: int = PLOT_MAX_PATH_POINTS):
-    """Actual positions with their deviation from the programmed path magnified.
-
-    Each drawn sample is ``foot + M (P - foot)``, with ``foot`` the nearest point of the exact
-    path (C++ geometry, searched from the sample's planned block). Samples outside feed moves
-    (rapids, dwells) are NaN, so lines break there: their errors are not what is compared.
-
-    Parameters
-    ----------
-    planned : PlannedPath
-    run : Run
-        With kept arrays (``keep=True``).
-    magnification : float
-        M.
-    max_points : int
-        At most this many evenly spaced samples.
-
-    Returns
-    -------
-    steps : (m,) int64
-        Sample indices drawn.
-    points : (m, 3) float64
-        Magnified X, Y, Z in mm (NaN outside feed moves).
-    """
-    n = run.t.shape[0]
-    stride = max(1, math.ceil(n / max_points))
-    steps = np.arange(0, n, stride, dtype=np.int64)
-    if n and steps[-1] != n - 1:
-        steps = np.append(steps, n - 1)
-    program = planned.program
-    pad = np.asarray(program.start[0] if len(program) else np.zeros(3), dtype=float)
-    p3 = _positions3(run, planned.machine, pad)[steps]
-    feed_move = np.asarray(run.feed_move, dtype=bool) if run.feed_move.size == n else np.ones(n, dtype=bool)
-    out = np.full((steps.size, 3), np.nan)
-    if run.foot_segment is None:
-        return steps, out
-    # The run's own foot points: the same stretch of path its contour error was measured on.
-    feet = planned.path.points(run.foot_segment[steps], run.foot_arc[steps])
-    drawn = feed_move[steps]
-    out[drawn] = feet[drawn] + magnification * (p3[drawn] - feet[drawn])
-    return steps, out
 
 
 def _strips_with_breaks(points: np.ndarray, offsets: np.ndarray, select: np.ndarray) -> np.ndarray:
@@ -171,7 +82,7 @@ def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None,
     runs : sequence of Run
         With kept arrays (``keep=True``).
     names : sequence of str, optional
-        Panel names (default: :func:`~contourlab.recording.controller_names` of the specs).
+        Panel names (default: :func:`~contourlab.presentation.controller_names` of the specs).
     magnification : float, optional
         One magnification for every panel; by default each panel gets its own 1-2-5 value so
         that its feed-move contour error (95th percentile) spans about 6 % of the drawing's
@@ -197,12 +108,9 @@ def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None,
             raise ValueError("plot_runs needs runs simulated with keep=True")
     names = list(names) if names is not None else controller_names([r.spec for r in runs])
     pts, offsets, rapid = sample_program_path(planned)
-    a, b = _plane(pts)
-    plane = _AXES[a] + _AXES[b]
-    # Magnify against the drawing's smaller side (unless it is degenerate, a line along one
-    # axis): errors scaled to the larger side of a long thin part would cover its features.
-    sides = np.ptp(pts[:, [a, b]], axis=0) if pts.shape[0] else np.ones(2)
-    extent = float(sides.min() if sides.min() > 0.02 * sides.max() else sides.max())
+    a, b = main_plane(pts)
+    plane = plane_name((a, b))
+    extent = drawing_extent(pts, (a, b))
 
     n = len(runs)
     ncols = min(n, 3)
@@ -225,22 +133,17 @@ def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None,
         ce = run.contour_error
         ce_feed = ce[fm] if fm is not None and np.any(fm) else ce
         err = float(ce_feed.max()) if ce_feed.size else 0.0
-        # Scale by the 95th percentile, not the peak (corner and start transients are a few
-        # samples several times the running error and would leave the rest flat), but never
-        # so far that the peak leaves the drawing.
-        typical = float(np.percentile(ce_feed, MAGNIFY_PERCENTILE)) if ce_feed.size else 0.0
-        m = float(magnification) if magnification else min(
-            nice_magnification(typical, extent), nice_magnification(err, extent, PEAK_SHARE))
+        m = float(magnification) if magnification else error_magnification(ce_feed, extent)
         mags[name] = m
         _, mp = magnified_path(planned, run, m)
-        ms = _format_magnification(m)
+        ms = format_magnification(m)
         ax.plot(mp[:, a], mp[:, b], color=np.array(controller_color(name, i)) / 255.0, lw=1.0,
                 label=f"actual, error ×{ms}", zorder=2)
         est = getattr(run.spec, "estimator", None)
         shown = f"{name} ({est} estimator)" if est and est not in name else name
         ax.set_title(f"{shown}: contour error ×{ms}  (max {err:.3g} mm)", fontsize=10)
-        ax.set_xlabel(f"{_AXES[a]} (mm)")
-        ax.set_ylabel(f"{_AXES[b]} (mm)")
+        ax.set_xlabel(f"{COORDINATES[a]} (mm)")
+        ax.set_ylabel(f"{COORDINATES[b]} (mm)")
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize=8, loc="best")
 
