@@ -21,13 +21,15 @@ from contourlab.controllers import CONTROLLERS, ControllerSpec  # noqa: E402
 from contourlab.machine import Machine  # noqa: E402
 from contourlab.planner import plan  # noqa: E402
 from contourlab.program import ARC_CCW, DWELL, LINE, RAPID, Program  # noqa: E402
-from contourlab.recording import (  # noqa: E402
+from contourlab.presentation import (  # noqa: E402
     PATH_MAX_POINTS,
-    Recording,
+    PEAK_SHARE,
     controller_names,
-    record_runs,
+    drawing_extent,
+    error_magnification,
     sample_program_path,
 )
+from contourlab.recording import Recording, record_runs  # noqa: E402
 from contourlab.simulation import simulate  # noqa: E402
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
@@ -43,21 +45,27 @@ def read_rrd(path):
     temporal : dict
         entity path -> {"step": (n,) int64, "time_ns": (n,) int64, component: list of row values}
     static : dict
-        entity path -> {component: first row's value}
+        entity path -> {component: its value (the last logged)}
     """
     temporal: dict = {}
-    static: dict = {}
+    static_rows: dict = {}  # entity -> component -> (row id, value): a later log replaces a static value
     for ch in RrdReader(path).stream():
         rb = ch.to_record_batch()
         cols = [c for c in rb.schema.names if ":" in c]
         if ch.is_static:
-            static.setdefault(ch.entity_path, {}).update({c: rb.column(c)[0].as_py() for c in cols})
+            row_ids = rb.column("rerun.controls.RowId").to_pylist()  # big-endian, in logging order
+            last = max(range(len(row_ids)), key=row_ids.__getitem__)
+            entity = static_rows.setdefault(ch.entity_path, {})
+            for c in cols:
+                if c not in entity or entity[c][0] < row_ids[last]:
+                    entity[c] = (row_ids[last], rb.column(c)[last].as_py())
             continue
         e = temporal.setdefault(ch.entity_path, {"step": [], "time_ns": []})
         e["step"].append(rb.column("step").to_numpy())
         e["time_ns"].append(rb.column("time").cast("int64").to_numpy())
         for c in cols:
             e.setdefault(c, []).extend(rb.column(c).to_pylist())
+    static = {e: {c: v for c, (_, v) in comps.items()} for e, comps in static_rows.items()}
     for e in temporal.values():
         step = np.concatenate(e.pop("step"))
         time_ns = np.concatenate(e.pop("time_ns"))
@@ -178,38 +186,70 @@ def test_streamed_recording_matches_the_run(tmp_path, request, machine_fixture):
     temporal, static = read_rrd(rrd)
     steps = run.metrics.steps
     axes = planned.machine.axis_names
-    expected = {"/p/contour_error", "/p/feed", "/p/tool_path", "/program/feed"}
+    expected = {"/p/contour_error", "/p/contour_error_log10", "/p/feed", "/p/tool_path", "/p/tool_path_2d",
+                "/program/feed"}
     expected |= {f"/p/tracking_error/{a}" for a in axes} | {f"/p/command/{a}" for a in axes}
     assert set(temporal) == expected
-    assert {"/program/path", "/program/info", "/p/metrics"} <= set(static)
+    assert {"/program/path", "/program/path_2d", "/program/scale_2d", "/program/info", "/metrics", "/p/metrics",
+            "/p/magnified_path"} <= set(static)
 
     ce = temporal["/p/contour_error"]
     assert len(ce["step"]) == steps  # one row per control step
     np.testing.assert_array_equal(ce["step"], np.arange(steps))
     np.testing.assert_array_equal(ce["time_ns"], np.arange(steps) * round(planned.machine.ts * 1e9))
     np.testing.assert_array_equal(scalars(temporal, "/p/contour_error"), run.contour_error)
+    # log10 of mm, floored at 1 nm so that standing on the path draws a line, not a gap.
+    np.testing.assert_array_equal(scalars(temporal, "/p/contour_error_log10"),
+                                  np.log10(np.maximum(run.contour_error, 1e-6)))
     for i, a in enumerate(axes):
         np.testing.assert_array_equal(scalars(temporal, f"/p/tracking_error/{a}"), run.reference[:, i] - run.position[:, i])
         np.testing.assert_array_equal(scalars(temporal, f"/p/command/{a}"), run.command[:, i])
     np.testing.assert_allclose(scalars(temporal, "/p/feed"), np.linalg.norm(run.velocity, axis=1), rtol=1e-12)
     np.testing.assert_array_equal(scalars(temporal, "/program/feed"), run.feed)
 
-    # Tool path: consecutive pieces share their end points and together are every sample.
-    tp = temporal["/p/tool_path"]
-    pieces = [np.array(row[0]) for row in tp["LineStrips3D:strips"]]
-    joined = np.vstack([pieces[0]] + [p[1:] for p in pieces[1:]])
-    for a_, b_ in zip(pieces[:-1], pieces[1:]):
-        np.testing.assert_array_equal(a_[-1], b_[0])
-    assert len(joined) == steps
-    assert tp["step"][-1] == steps - 1
+    # Tool paths (3-D and in the XY plane): consecutive pieces share their end points and
+    # together are every sample.
     p3 = np.full((steps, 3), 5.0)  # the program's constant Z pads a 2-axis machine
     p3[:, : len(axes)] = run.position
-    np.testing.assert_allclose(joined, p3.astype(np.float32), rtol=0, atol=1e-5)
+    for entity, strips, cols in (("/p/tool_path", "LineStrips3D:strips", [0, 1, 2]),
+                                 ("/p/tool_path_2d", "LineStrips2D:strips", [0, 1])):
+        tp = temporal[entity]
+        pieces = [np.array(row[0]) for row in tp[strips]]
+        for a_, b_ in zip(pieces[:-1], pieces[1:]):
+            np.testing.assert_array_equal(a_[-1], b_[0])
+        joined = np.vstack([pieces[0]] + [p[1:] for p in pieces[1:]])
+        assert len(joined) == steps
+        assert tp["step"][-1] == steps - 1
+        np.testing.assert_allclose(joined, p3[:, cols].astype(np.float32), rtol=0, atol=1e-5)
 
-    # Static programmed path and styles.
+    # The magnified path, recomputed here from the run: foot + M (P - foot) on feed moves, the
+    # deviation clipped at a quarter of the drawing, broken where the feed moves break.
+    extent = drawing_extent(sample_program_path(planned)[0], (0, 1))
+    fm = run.feed_move
+    m = error_magnification(run.contour_error[fm], extent, clip_transients=True)
+    feet = planned.path.points(run.foot_segment, run.foot_arc)
+    dev = m * (p3 - feet)
+    length = np.linalg.norm(dev, axis=1)
+    clip = PEAK_SHARE * extent
+    dev[length > clip] *= (clip / length[length > clip])[:, None]
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], fm.astype(int), [0]])))
+    want = [(feet + dev)[a:b, :2] for a, b in zip(edges[::2], edges[1::2]) if b - a >= 2]
+    got = [np.array(strip) for strip in static["/p/magnified_path"]["LineStrips2D:strips"]]
+    assert [len(g) for g in got] == [len(w) for w in want]
+    np.testing.assert_allclose(np.vstack(got), np.vstack(want), rtol=0, atol=1e-4)
+
+    # The 2-D drawings are mirrored so that +Y points up in rerun's +Y-down 2-D space.
+    for entity in ("/program/path_2d", "/program/scale_2d", "/p/tool_path_2d", "/p/magnified_path"):
+        assert static[entity]["Transform3D:scale"] == [[1.0, -1.0, 1.0]]
+
+    # Static programmed path, styles and texts.
     assert static["/program/path"]["LineStrips3D:strips"]
     assert static["/p/contour_error"]["SeriesLines:names"] == ["p"]
-    assert "contour_error_max_mm" in static["/p/metrics"]["TextDocument:text"][0]
+    assert "`contour_error_max_mm`" in static["/p/metrics"]["TextDocument:text"][0]
+    table = static["/metrics"]["TextDocument:text"][0]
+    assert f"| p | {run.metrics.contour_error_max_mm:.4g} | {run.metrics.contour_error_rms_mm:.4g} |" in table
+    info = static["/program/info"]["TextDocument:text"][0]
+    assert f"planned {planned.n_steps}" in info and f"simulated {steps} per run" in info
 
 
 def test_blueprint_is_embedded(tmp_path, planned_xyz):

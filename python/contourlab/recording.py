@@ -4,6 +4,7 @@ One :class:`Recording` holds a whole command: the programmed path once, then eve
 controller's run under its own entity root. Data is streamed to the file while the
 simulation runs (:meth:`Recording.chunk_logger` is a ``simulate(on_chunk=...)`` hook), so a
 run that is interrupted or diverges still leaves a readable file with what was simulated.
+The viewer layout (blueprint) is embedded in the file: see :mod:`contourlab.recording_layout`.
 
 Layout
 ------
@@ -12,19 +13,32 @@ Timelines ``time`` (duration, exactly ``k * Ts``) and ``step`` (sequence, ``k``)
 ``/program/path``
     Static LineStrips3D of the exact programmed path, sampled from the C++ geometry: arcs to
     a chord tolerance, lines by their ends, one strip per run of feed moves (light) or rapids
-    (grey), at most :data:`PATH_MAX_POINTS` points.
+    (grey), at most :data:`~contourlab.presentation.PATH_MAX_POINTS` points.
+``/program/path_2d``, ``/program/scale_2d``
+    The same in the program's main plane (LineStrips2D), and a scale bar labelled in mm.
 ``/program/feed``
     Planned path speed (the feed the planner commands), mm/s, one row per step, logged with
     the first run (it is the same for all).
 ``/program/info``
-    Static markdown: program, machine, steps.
+    Static markdown: program, machine, planned and simulated steps.
+``/metrics``
+    Static markdown table of every finished run's metrics (re-logged as runs finish).
 ``/<c>/tool_path``
     The actual tool position as LineStrips3D pieces of :data:`TOOL_PIECE_POINTS` samples, each
     logged at its last sample's time; the 3D view shows every piece up to the time cursor, so
     scrubbing draws the path as it was cut. Full control-rate resolution up to
     :data:`TOOL_MAX_POINTS` per controller (longer runs are decimated evenly).
+``/<c>/tool_path_2d``
+    The same pieces in the main plane (LineStrips2D), at most :data:`TOOL_2D_MAX_POINTS`.
+``/<c>/magnified_path``
+    Static LineStrips2D of ``foot + M (P - foot)`` in the main plane, logged when the run
+    ends: the contour error magnified by a 1-2-5 factor M
+    (:func:`~contourlab.presentation.error_magnification`, as in the PNG figures), at most
+    :data:`~contourlab.presentation.MAGNIFIED_MAX_POINTS` samples, broken outside feed moves.
 ``/<c>/contour_error``
     Distance to the exact programmed path, mm, one row per control step.
+``/<c>/contour_error_log10``
+    log10 of it (mm), floored at 1 nm: the plot in which every run is readable at once.
 ``/<c>/tracking_error/<axis>``
     R - P per axis, mm.
 ``/<c>/command/<axis>``
@@ -36,8 +50,8 @@ Timelines ``time`` (duration, exactly ``k * Ts``) and ``step`` (sequence, ``k``)
 
 ``<c>`` is the controller's name (``p``, ``pff``, ``ccc``, ``rhc``); rhc runs are named
 ``rhc-foot`` / ``rhc-reference`` only when one recording holds both estimators
-(:func:`controller_names`). Machines with fewer than three linear axes are drawn in 3D with
-the missing coordinates held at the program's constant value.
+(:func:`~contourlab.presentation.controller_names`). Machines with fewer than three linear
+axes are drawn in 3D with the missing coordinates held at the program's constant value.
 
 Every column is sent with ``send_columns`` (one Arrow chunk per entity and simulation chunk,
 never a per-step loop), on the simulation's thread: rerun encodes and writes the file on its
@@ -58,18 +72,37 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from . import recording_layout as layout
+from .presentation import (  # noqa: F401  (names re-exported: callers import them from here)
+    CONTROLLER_COLORS,
+    MAGNIFIED_MAX_POINTS,
+    PATH_MAX_POINTS,
+    PATH_TOLERANCE_MM,
+    PEAK_SHARE,
+    controller_color,
+    controller_names,
+    drawing_extent,
+    error_magnification,
+    feed_points,
+    format_length,
+    is_spatial,
+    magnified_points,
+    main_plane,
+    nice_length,
+    plane_name,
+    program_pad,
+    sample_program_path,
+)
 from .program import ARC_CCW, ARC_CW, LINE, RAPID
 from .run_chunk import RunChunk, run_slice
 
-#: Most points of the static programmed path; finer arcs and lines are thinned to fit.
-PATH_MAX_POINTS = 200_000
-#: Chord tolerance of the programmed-path arcs, mm (sagitta of one chord).
-PATH_TOLERANCE_MM = 1e-3
 #: Samples per logged tool-path piece: small enough that scrubbing the time cursor draws the
 #: path smoothly (0.1 s at 1 kHz), big enough that a 10-minute run is only ~6000 rows.
 TOOL_PIECE_POINTS = 100
 #: Most tool-path points per controller; at 1 kHz that is 1000 s at full resolution.
 TOOL_MAX_POINTS = 1_000_000
+#: Most points per controller of the 2-D tool path: a drawing, a few per screen pixel.
+TOOL_2D_MAX_POINTS = 100_000
 
 #: Steps per logged chunk when a finished run is recorded afterwards (:meth:`Recording.log_run`).
 LOG_RUN_CHUNK_STEPS = 65536
@@ -79,152 +112,34 @@ APPLICATION_ID = "contourlab"
 _FEED_COLOR = (230, 230, 230)
 _RAPID_COLOR = (120, 120, 120)
 _PROGRAM_FEED_COLOR = (160, 160, 160)
-#: Colours per controller name, as in the plots (ColorBrewer Set1).
-CONTROLLER_COLORS = {
-    "p": (228, 26, 28),
-    "pff": (255, 127, 0),
-    "ccc": (152, 78, 163),
-    "rhc": (77, 175, 74),
-    "rhc-foot": (77, 175, 74),
-    "rhc-reference": (55, 126, 184),
-}
-_EXTRA_COLORS = [(166, 86, 40), (247, 129, 191), (153, 153, 153), (255, 255, 51), (0, 200, 200)]
+_SCALE_COLOR = (200, 200, 200)
+#: Stacking of the 2-D drawings (higher on top): nothing of equal depth flickers.
+_DRAW_ORDER = {"program": 10.0, "tool": 20.0, "magnified": 30.0, "scale": 40.0}
+#: Line widths in screen points: the same at any zoom.
+_WIDTH = {"program": 1.0, "tool": 0.75, "magnified": 1.5}
+#: Share of the 2-D drawing left free around the part (and for the scale bar below it).
+_MARGIN = 0.08
 
-
-def controller_color(name: str, index: int = 0) -> tuple[int, int, int]:
-    """RGB colour of a controller (by name, or a fallback picked by ``index``)."""
-    return CONTROLLER_COLORS.get(name, _EXTRA_COLORS[index % len(_EXTRA_COLORS)])
-
-
-def _shade(color, i: int, n: int) -> list[int]:
-    """Axis ``i`` of ``n``: the controller's colour, lighter for later axes."""
-    f = 0.0 if n <= 1 else 0.55 * i / (n - 1)
-    return [int(round(c + (255 - c) * f)) for c in color]
-
-
-def controller_names(specs: Sequence) -> list[str]:
-    """Entity names of runs in one recording.
-
-    A run is named by its controller (``p``, ``pff``, ``ccc``, ``rhc``); rhc runs carry their
-    estimator (``rhc-foot``, ``rhc-reference``) only when the recording holds rhc runs with
-    more than one estimator. Names that would still repeat (the same controller with different
-    tunings) get ``-2``, ``-3``, ... so that no two runs share an entity.
-
-    Parameters
-    ----------
-    specs : sequence of ControllerSpec or str
-        The runs, in order; a string is taken as a plain controller name.
-
-    Returns
-    -------
-    list of str
-    """
-    names = [s if isinstance(s, str) else s.name for s in specs]
-    labels = [s if isinstance(s, str) else s.label for s in specs]
-    by_name: dict[str, set] = {}
-    for n, lab in zip(names, labels):
-        by_name.setdefault(n, set()).add(lab)
-    out = [lab if len(by_name[n]) > 1 else n for n, lab in zip(names, labels)]
-    seen: dict[str, int] = {}
-    unique = []
-    for n in out:
-        seen[n] = seen.get(n, 0) + 1
-        unique.append(n if seen[n] == 1 else f"{n}-{seen[n]}")
-    return unique
-
-
-def sample_program_path(planned, max_points: int = PATH_MAX_POINTS, tolerance_mm: float = PATH_TOLERANCE_MM):
-    """Densely sample the exact programmed path for drawing.
-
-    Arcs get enough points that no chord departs from the arc by more than ``tolerance_mm``
-    (and at least 32 per turn); lines get their end points. Consecutive blocks of one kind
-    (feed moves G1-G3, or rapids G0) form one strip; dwells and stops do not break a strip.
-    Programs that would need more than ``max_points`` are thinned: first the arcs get coarser,
-    then every strip keeps evenly spaced vertices (and its ends).
-
-    Parameters
-    ----------
-    planned : contourlab.planner.PlannedPath
-        Its ``program`` and exact ``path`` are used.
-    max_points : int
-        Upper bound on the number of points returned.
-    tolerance_mm : float
-        Chord tolerance of arcs, mm.
-
-    Returns
-    -------
-    points : (m, 3) float64
-        X, Y, Z in mm.
-    offsets : (k + 1,) int64
-        Strip ``j`` is ``points[offsets[j]:offsets[j + 1]]``.
-    rapid : (k,) bool
-        True for strips of rapids.
-    """
-    program, path = planned.program, planned.path
-    motion = np.asarray(program.motion)
-    lengths = np.asarray(path.lengths, dtype=float)
-    moving = np.isin(motion, (RAPID, LINE, ARC_CW, ARC_CCW)) & (lengths > 0)
-    idx = np.flatnonzero(moving)
-    if idx.size == 0:
-        return np.zeros((0, 3)), np.zeros(1, dtype=np.int64), np.zeros(0, dtype=bool)
-    L = lengths[idx]
-    kind_rapid = motion[idx] == RAPID
-    is_arc = np.isin(motion[idx], (ARC_CW, ARC_CCW))
-
-    # In-plane arc radius from the program's columns (vectorised; no per-block objects).
-    rel = program.start[idx] - program.center[idx]
-    rel[np.arange(idx.size), program.normal_axis[idx].astype(np.intp)] = 0.0
-    radius = np.sqrt((rel * rel).sum(axis=1))
-
-    def arc_counts(tol):
-        r = np.maximum(radius[is_arc], 1e-12)
-        # Chord angle for sagitta tol: r (1 - cos(d/2)) = tol; at most pi/16 (32 per turn).
-        d = 2.0 * np.arccos(np.clip(1.0 - tol / r, -1.0, 1.0))
-        d = np.clip(d, 1e-6, math.pi / 16)
-        # L >= r * sweep (helices rise), so this is at least the sweep's need.
-        return np.maximum(2, np.ceil(L[is_arc] / (r * d))).astype(np.int64)
-
-    counts = np.ones(idx.size, dtype=np.int64)
-    if is_arc.any():
-        counts[is_arc] = arc_counts(tolerance_mm)
-    # A strip starts at the first moving block and wherever the kind changes or the path jumps.
-    starts_strip = np.ones(idx.size, dtype=bool)
-    if idx.size > 1:
-        jump = np.abs(program.start[idx[1:]] - program.end[idx[:-1]]).max(axis=1) > 1e-9
-        starts_strip[1:] = (kind_rapid[1:] != kind_rapid[:-1]) | jump
-    n_strips = int(starts_strip.sum())
-    total = int(counts.sum()) + n_strips
-    if total > max_points and is_arc.any():
-        # Coarser arcs first: scale their point counts to fit what lines leave over.
-        room = max_points - n_strips - int(counts[~is_arc].sum())
-        arc_total = int(counts[is_arc].sum())
-        factor = max(room, 2 * int(is_arc.sum())) / arc_total
-        if factor < 1.0:
-            counts[is_arc] = np.maximum(2, np.floor(counts[is_arc] * factor)).astype(np.int64)
-
-    # One sample per (block, j): j = 0 only at a strip's start, then j = 1 .. count.
-    per_block = counts + starts_strip
-    block_of = np.repeat(np.arange(idx.size), per_block)
-    first = np.cumsum(per_block) - per_block
-    j = np.arange(block_of.size) - first[block_of] + (~starts_strip)[block_of]
-    s = L[block_of] * j / counts[block_of]
-    points = path.points(idx[block_of].astype(np.int32), s)
-    strip_id = np.cumsum(starts_strip) - 1
-    strip_of_point = strip_id[block_of]
-    offsets = np.concatenate([[0], np.cumsum(np.bincount(strip_of_point, minlength=n_strips))]).astype(np.int64)
-    rapid = kind_rapid[starts_strip]
-
-    if points.shape[0] > max_points:
-        # Still too many (millions of short lines): keep every stride-th vertex of each strip
-        # and each strip's last vertex, so strips stay connected at their ends.
-        stride = int(math.ceil(points.shape[0] / max(max_points - 2 * n_strips, 1)))
-        local = np.arange(points.shape[0]) - offsets[strip_of_point]
-        last = np.zeros(points.shape[0], dtype=bool)
-        last[offsets[1:] - 1] = True
-        keep = (local % stride == 0) | last
-        points = points[keep]
-        offsets = np.concatenate([[0], np.cumsum(np.bincount(strip_of_point[keep], minlength=n_strips))])
-    return points, offsets.astype(np.int64), rapid
+#: The metrics of a run as the texts show them: (label, field, unit, format).
+_METRIC_ROWS = (
+    ("contour error max", "contour_error_max_mm", "mm", "{:.4g}"),
+    ("contour error RMS (feed moves)", "contour_error_rms_mm", "mm", "{:.4g}"),
+    ("contour error max, steady (2nd half of feed time)", "contour_error_max_steady_mm", "mm", "{:.4g}"),
+    ("tracking error max", "tracking_error_max_mm", "mm", "{:.4g}"),
+    ("velocity command max", "command_max_v", "V", "{:.4g}"),
+    ("end error", "end_error_mm", "mm", "{:.2g}"),
+    ("simulated steps (reference + settling)", "steps", "", "{}"),
+    ("simulated time", "sim_time_s", "s", "{:.4g}"),
+    ("wall time", "wall_time_s", "s", "{:.3g}"),
+)
+#: The columns of the table of every run: (header, field).
+_TABLE_COLUMNS = (
+    ("contour max mm", "contour_error_max_mm"),
+    ("RMS mm", "contour_error_rms_mm"),
+    ("steady max mm", "contour_error_max_steady_mm"),
+    ("tracking max mm", "tracking_error_max_mm"),
+    ("command max V", "command_max_v"),
+)
 
 
 @contextlib.contextmanager
@@ -250,13 +165,45 @@ def _sigint_deferred():
 
 
 class _Stream:
-    """Per-controller state of the streamed tool path."""
+    """Per-run state: the joins of the streamed tool paths and the samples of its magnified path."""
 
     def __init__(self, name: str, color):
         self.name = name
         self.color = color
-        self.last_point: np.ndarray | None = None  # (3,) float32: joins consecutive pieces
+        self.last_point: np.ndarray | None = None  # (3,) float32: joins consecutive 3-D pieces
+        self.last_point_2d: np.ndarray | None = None  # (2,) float32: the same in the plane
         self.rows = 0  # steps recorded
+        self.figure = layout.RunFigure(name)
+        self.finished = False
+        # Every ``magnified stride``-th sample: X, Y, Z, foot point, feed move.
+        self.samples: dict[str, list] = {"p3": [], "foot_segment": [], "foot_arc": [], "feed_move": []}
+        # Feed-move contour error at the tool-path stride (exact up to TOOL_MAX_POINTS steps):
+        # what the magnification is chosen from, as the PNG figures choose it.
+        self.feed_error: list[np.ndarray] = []
+
+
+def _as_strips(points: np.ndarray) -> list[np.ndarray]:
+    """The runs of finite rows of ``points`` with at least two rows (NaN rows break lines)."""
+    ok = np.isfinite(points).all(axis=1).astype(np.int8)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok, [0]])))
+    return [points[a:b] for a, b in zip(edges[::2], edges[1::2]) if b - a >= 2]
+
+
+def _pieces(points: np.ndarray, steps: np.ndarray, size: int):
+    """Consecutive pieces of ``size`` segments (neighbours share an end point), with the step
+    each is logged at (its last sample's).
+
+    ``points[0]`` is the previous piece's end (``steps[0]`` unused). Equal pieces come as one
+    (m, size + 1, d) array, rerun's numpy fast path (a list of arrays costs a Python
+    conversion per piece); a shorter last piece as a second one.
+    """
+    full = (points.shape[0] - 1) // size
+    out = []
+    if full:
+        out.append((points[np.arange(full)[:, None] * size + np.arange(size + 1)], steps[np.arange(1, full + 1) * size]))
+    if points.shape[0] - 1 > full * size:
+        out.append((points[None, full * size:], steps[-1:]))
+    return out
 
 
 class Recording:
@@ -286,6 +233,8 @@ class Recording:
     def __init__(self, path, planned, controllers: Sequence = (), *, recording_name: str | None = None):
         import rerun as rr
 
+        from .simulation import settle_time
+
         self._rr = rr
         self.path = Path(path)
         self.planned = planned
@@ -298,21 +247,27 @@ class Recording:
         self._coord_col = [coords.index(c) if c in coords else None for c in range(3)]
         self._linear_cols = [i for i, c in enumerate(coords) if c >= 0]
         program = planned.program
-        self._pad = np.asarray(program.start[0] if len(program) else np.zeros(3), dtype=float)
-        total = int(planned.n_steps)
-        self._tool_stride = max(1, math.ceil(total / TOOL_MAX_POINTS))
+        self._pad = program_pad(program)
+        self._program_steps = int(planned.n_steps)
+        settle = settle_time(machine) if self._program_steps else 0.0
+        # What simulate() runs: the reference, then the settling (it fixes the strides below).
+        total = self._program_steps + int(round(settle / machine.ts))
         self._total_steps = total
+        self._tool_stride = max(1, math.ceil(total / TOOL_MAX_POINTS))
+        self._tool_2d_stride = self._tool_stride * max(1, math.ceil(total / self._tool_stride / TOOL_2D_MAX_POINTS))
+        self._magnified_stride = max(1, math.ceil(total / MAGNIFIED_MAX_POINTS))
 
         self._specs: list = []
         self.names: list[str] = []
         self._streams: dict[str, _Stream] = {}
+        self._metrics: dict[str, dict] = {}
         self._program_feed_owner: str | None = None  # the run whose chunks carry /program/feed
         self._closed = False
 
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4())
         self.rec.save(str(self.path))
         self.rec.send_recording_name(recording_name or Path(str(program.filename or "program")).name)
-        self._log_program()
+        self._scene = self._log_program()
         controllers = list(controllers)
         for spec, name in zip(controllers, controller_names(controllers)):
             self._add(spec, name)
@@ -325,6 +280,7 @@ class Recording:
         self.names.append(name)
         stream = _Stream(name, controller_color(name, len(self.names) - 1))
         self._streams[name] = stream
+        self._scene.runs.append(stream.figure)
         self._log_styles(stream)
         return name
 
@@ -358,61 +314,106 @@ class Recording:
             return spec
         raise KeyError(f"run {spec!r} was not declared in this recording")
 
-    def _log_program(self) -> None:
+    def _log_program(self) -> layout.Scene:
+        """The static program entities; returns the scene the blueprint is laid out on."""
         rr, rec = self._rr, self.rec
         points, offsets, rapid = sample_program_path(self.planned)
+        part = feed_points(points, offsets, rapid)
+        plane = main_plane(points)
+        self._plane = list(plane)
+        self._extent = drawing_extent(points, plane)
         if points.shape[0]:
-            pts = points.astype(np.float32)
-            strips = [pts[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
+            strips = [points[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
             colors = np.where(rapid[:, None], np.array(_RAPID_COLOR), np.array(_FEED_COLOR)).astype(np.uint8)
-            rec.log("/program/path", rr.LineStrips3D(strips, colors=colors), static=True, strict=True)
-        rec.log("/program/feed", rr.SeriesLines(names="planned feed", colors=[_PROGRAM_FEED_COLOR]),
+            rec.log(layout.PROGRAM_PATH, rr.LineStrips3D([s.astype(np.float32) for s in strips], colors=colors),
+                    static=True, strict=True)
+            rec.log(layout.PROGRAM_PATH_2D, rr.LineStrips2D(
+                [s[:, self._plane].astype(np.float32) for s in strips], colors=colors,
+                radii=rr.Radius.ui_points(_WIDTH["program"]), draw_order=_DRAW_ORDER["program"]),
                 static=True, strict=True)
-        m = self.machine
-        text = (f"**program** `{self.planned.program.filename or '<program>'}`  \n"
-                f"**machine** `{m.name}` (axes {m.axis_names}, Ts = {m.ts * 1e3:g} ms)  \n"
-                f"**steps** {self._total_steps} ({self._total_steps * m.ts:.3f} s)")
-        rec.log("/program/info", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True, strict=True)
+        bounds = self._log_scale_bar(points[:, self._plane] if points.shape[0] else np.zeros((1, 2)))
+        for entity in (layout.PROGRAM_PATH_2D, layout.PROGRAM_SCALE_2D):
+            self._log_mirror(entity)
+        rec.log(layout.PROGRAM_FEED, rr.SeriesLines(names="planned feed", colors=[_PROGRAM_FEED_COLOR]),
+                static=True, strict=True)
+        rec.log(layout.PROGRAM_INFO, rr.TextDocument(self._program_text(plane), media_type=rr.MediaType.MARKDOWN),
+                static=True, strict=True)
+        rec.log(layout.METRICS, rr.TextDocument("*no run has finished yet*", media_type=rr.MediaType.MARKDOWN),
+                static=True, strict=True)
+        spatial = len(self._linear_cols) == 3 and is_spatial(part, plane)
+        return layout.Scene(
+            axis_names=self.axis_names, plane=plane, bounds_2d=bounds,
+            part_3d=(part.min(axis=0), part.max(axis=0)) if spatial else None,
+        )
+
+    def _log_scale_bar(self, xy: np.ndarray):
+        """A 1-2-5 mm bar under the drawing's left end, about a quarter of its width; returns
+        the drawing's bounds with the margin and the bar, ((x0, x1), (y0, y1)) in mm."""
+        rr = self._rr
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        size = float(max(hi[0] - lo[0], hi[1] - lo[1], 1e-3))
+        margin = _MARGIN * size
+        length = nice_length(0.25 * max(float(hi[0] - lo[0]), 0.2 * size))
+        y = float(lo[1]) - 0.6 * margin
+        tick = 0.15 * margin
+        x0 = float(lo[0])
+        bar = np.array([[x0, y + tick], [x0, y], [x0 + length, y], [x0 + length, y + tick]], dtype=np.float32)
+        self.rec.log(layout.PROGRAM_SCALE_2D, rr.LineStrips2D(
+            [bar], colors=[_SCALE_COLOR], labels=[f"{length:g} mm"], show_labels=True,
+            radii=rr.Radius.ui_points(1.0), draw_order=_DRAW_ORDER["scale"]), static=True, strict=True)
+        # Below the bar: room for its label (about two margins at the sizes the views open at).
+        return ((float(lo[0]) - margin, float(hi[0]) + margin), (y - 2.2 * margin, float(hi[1]) + margin))
+
+    def _log_mirror(self, entity: str) -> None:
+        # Rerun's 2-D space has +Y down; the machine's plane has its second axis up.
+        self.rec.log(entity, self._rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True, strict=True)
+
+    def _program_text(self, plane) -> str:
+        m, program, path = self.machine, self.planned.program, self.planned.path
+        motion = np.asarray(program.motion)
+        lengths = np.asarray(path.lengths, dtype=float)
+        feed_mm = float(lengths[np.isin(motion, (LINE, ARC_CW, ARC_CCW))].sum())
+        rapid_mm = float(lengths[motion == RAPID].sum())
+        settle = self._total_steps - self._program_steps
+        name = plane_name(plane)
+        return (
+            f"**program** `{program.filename or '<program>'}`: {len(program)} blocks, "
+            f"feed {feed_mm:.1f} mm, rapid {rapid_mm:.1f} mm  \n"
+            f"**machine** `{m.name}`: axes {m.axis_names}, Ts = {m.ts * 1e3:g} ms  \n"
+            f"**steps** planned {self._program_steps} ({self._program_steps * m.ts:.3f} s), "
+            f"simulated {self._total_steps} per run (+{settle * m.ts:.3g} s settling)  \n"
+            f"**paths** in {name}, each run's error magnified by the factor in its title"
+        )
 
     def _log_styles(self, s: _Stream) -> None:
         rr, rec = self._rr, self.rec
         c = s.name
-        rec.log(f"/{c}/tool_path", rr.LineStrips3D.from_fields(colors=[s.color]), static=True, strict=True)
-        rec.log(f"/{c}/contour_error", rr.SeriesLines(names=f"{c}", colors=[s.color]), static=True, strict=True)
-        q = len(self.axis_names)
-        for i, a in enumerate(self.axis_names):
-            col = [_shade(s.color, i, q)]
-            rec.log(f"/{c}/tracking_error/{a}", rr.SeriesLines(names=f"{c} {a}", colors=col), static=True, strict=True)
-            rec.log(f"/{c}/command/{a}", rr.SeriesLines(names=f"{c} {a}", colors=col), static=True, strict=True)
-        rec.log(f"/{c}/feed", rr.SeriesLines(names=f"{c} actual", colors=[s.color]), static=True, strict=True)
+        color = [s.color]
+        rec.log(layout.tool_path(c), rr.LineStrips3D.from_fields(colors=color), static=True, strict=True)
+        rec.log(layout.tool_path_2d(c), rr.LineStrips2D.from_fields(
+            colors=[(*s.color, 150)], radii=rr.Radius.ui_points(_WIDTH["tool"]), draw_order=_DRAW_ORDER["tool"]),
+            static=True, strict=True)
+        rec.log(layout.magnified_path(c), rr.LineStrips2D.from_fields(
+            colors=color, radii=rr.Radius.ui_points(_WIDTH["magnified"]), draw_order=_DRAW_ORDER["magnified"]),
+            static=True, strict=True)
+        for entity in (layout.tool_path_2d(c), layout.magnified_path(c)):
+            self._log_mirror(entity)
+        peaks = rr.components.AggregationPolicy.Max  # zoomed out, a contour-error plot keeps its peaks
+        signed = rr.components.AggregationPolicy.MinMaxAverage
+        rec.log(layout.contour_error(c), rr.SeriesLines(names=c, colors=color, aggregation_policy=peaks),
+                static=True, strict=True)
+        rec.log(layout.contour_error_log10(c), rr.SeriesLines(names=c, colors=color, aggregation_policy=peaks),
+                static=True, strict=True)
+        for a in self.axis_names:
+            for entity in (layout.tracking_error(c, a), layout.command(c, a)):
+                rec.log(entity, rr.SeriesLines(names=c, colors=color, aggregation_policy=signed),
+                        static=True, strict=True)
+        rec.log(layout.feed(c), rr.SeriesLines(names=f"{c} actual", colors=color, aggregation_policy=signed),
+                static=True, strict=True)
 
     def blueprint(self):
-        """The default layout: the path in 3D beside the time series of every run."""
-        import rerun.blueprint as rrb
-
-        names = self.names
-        upto_cursor = [
-            rrb.VisibleTimeRange(tl, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative())
-            for tl in ("time", "step")
-        ]
-        space = rrb.Spatial3DView(
-            name="programmed path and tool paths (mm)", origin="/",
-            contents=["+ /program/path"] + [f"+ /{c}/tool_path" for c in names],
-            time_ranges=upto_cursor,
-        )
-        series = rrb.Vertical(
-            rrb.TimeSeriesView(name="contour error (mm)", origin="/",
-                               contents=[f"+ /{c}/contour_error" for c in names] or ["- /**"]),
-            rrb.TimeSeriesView(name="tracking error R - P (mm)", origin="/",
-                               contents=[f"+ /{c}/tracking_error/**" for c in names] or ["- /**"]),
-            rrb.TimeSeriesView(name="velocity command (V)", origin="/",
-                               contents=[f"+ /{c}/command/**" for c in names] or ["- /**"]),
-            rrb.TimeSeriesView(name="feed (mm/s)", origin="/",
-                               contents=["+ /program/feed"] + [f"+ /{c}/feed" for c in names]),
-            row_shares=[2, 1, 1, 1],
-        )
-        return rrb.Blueprint(rrb.Horizontal(space, series, column_shares=[1, 1]),
-                             rrb.TimePanel(timeline="time"), collapse_panels=False)
+        """The default layout (:func:`contourlab.recording_layout.blueprint`) of the runs so far."""
+        return layout.blueprint(self._scene)
 
     def _send_blueprint(self) -> None:
         # make_active: the viewer remembers the last layout per application id; a recording
@@ -421,7 +422,7 @@ class Recording:
 
     # -- data -----------------------------------------------------------------------------
 
-    def chunk_logger(self, spec) -> Callable[[dict], None]:
+    def chunk_logger(self, spec) -> Callable[[RunChunk], None]:
         """The ``simulate(on_chunk=...)`` hook that streams one run into this recording.
 
         Parameters
@@ -456,10 +457,8 @@ class Recording:
             Its steps (simulate's ``on_chunk`` argument).
         """
         self._check_open()
-        data = {k: chunk.step0 if k == "step0" else np.asarray(getattr(chunk, k), dtype=float)
-                for k in ("step0", "position", "reference", "velocity", "command", "contour_error", "feed")}
         with _sigint_deferred():
-            self._log_chunk_now(name, data)
+            self._log_chunk_now(name, chunk)
 
     def log_run(self, spec, run) -> None:
         """Log a finished run (made without streaming) and its metrics in one go.
@@ -484,13 +483,52 @@ class Recording:
         self.log_metrics(name, run.metrics)
 
     def log_metrics(self, spec, metrics) -> None:
-        """Log a finished run's metrics as a static markdown table at ``/<c>/metrics``."""
+        """Close a run: its metrics (``/<c>/metrics`` and a row of ``/metrics``), its magnified
+        path, and the layout with its magnification in the title.
+
+        Parameters
+        ----------
+        spec : ControllerSpec or str
+            A declared run (or its entity name).
+        metrics : Metrics or dict
+            The run's metrics (``Metrics.to_dict()`` fields).
+        """
         self._check_open()
         name = spec if isinstance(spec, str) and spec in self._streams else self.name_of(spec)
         d = metrics.to_dict() if hasattr(metrics, "to_dict") else dict(metrics)
-        rows = "\n".join(f"| {k} | {v:.6g} |" if isinstance(v, float) else f"| {k} | {v} |" for k, v in d.items())
-        doc = self._rr.TextDocument(f"| metric | value |\n|---|---|\n{rows}\n", media_type=self._rr.MediaType.MARKDOWN)
-        self.rec.log(f"/{name}/metrics", doc, static=True, strict=True)
+        rr = self._rr
+        with _sigint_deferred():
+            self.rec.log(layout.run_metrics(name), rr.TextDocument(_run_metrics_text(name, d),
+                                                                   media_type=rr.MediaType.MARKDOWN),
+                         static=True, strict=True)
+            self._metrics[name] = d
+            self.rec.log(layout.METRICS, rr.TextDocument(_metrics_table(self._metrics),
+                                                         media_type=rr.MediaType.MARKDOWN),
+                         static=True, strict=True)
+            self._finish(name, stopped=False)
+
+    def _finish(self, name: str, stopped: bool) -> None:
+        """Log a run's magnified path and send the layout naming its magnification."""
+        s = self._streams[name]
+        if s.finished:
+            return
+        s.finished = True
+        ce = np.concatenate(s.feed_error) if s.feed_error else np.zeros(0)
+        # Transients are clipped rather than let set the factor: the steady error must show.
+        m = error_magnification(ce, self._extent, clip_transients=True)
+        clip = PEAK_SHARE * self._extent
+        if s.samples["p3"]:
+            cols = {k: np.concatenate(v) for k, v in s.samples.items()}
+            pts = magnified_points(self.planned, cols["p3"], cols["foot_segment"], cols["foot_arc"],
+                                   cols["feed_move"], m, clip_mm=clip)[:, self._plane]
+            strips = [p.astype(np.float32) for p in _as_strips(pts)]
+            self.rec.log(layout.magnified_path(name), self._rr.LineStrips2D.from_fields(strips=strips),
+                         static=True, strict=True)
+        s.figure.magnification = m
+        s.figure.peak_mm = float(ce.max()) if ce.size else 0.0
+        s.figure.clipped_mm = clip if s.figure.peak_mm * m > clip else None
+        s.figure.stopped_s = s.rows * self.machine.ts if stopped else None
+        self._send_blueprint()
 
     def _positions3(self, position: np.ndarray) -> np.ndarray:
         """(n, 3) X, Y, Z from machine-axis columns; coordinates without an axis padded."""
@@ -501,66 +539,76 @@ class Recording:
             out[:, c] = position[:, col] if col is not None else self._pad[c]
         return out
 
-    def _log_chunk_now(self, name: str, data: dict) -> None:
+    def _log_chunk_now(self, name: str, chunk: RunChunk) -> None:
         rr, rec = self._rr, self.rec
         s = self._streams[name]
-        step0 = data["step0"]
-        pos = data["position"]
+        step0 = chunk.step0
+        pos = np.asarray(chunk.position, dtype=float)
         n = pos.shape[0]
         if n == 0:
             return
         k = np.arange(step0, step0 + n, dtype=np.int64)
-        index = [rr.TimeColumn("time", duration=(k * self.ts_ns).astype("timedelta64[ns]")),
-                 rr.TimeColumn("step", sequence=k)]
+
+        def index(steps):
+            return [rr.TimeColumn("time", duration=(steps * self.ts_ns).astype("timedelta64[ns]")),
+                    rr.TimeColumn("step", sequence=steps)]
+
+        at_k = index(k)
 
         def scalars(entity, values):
-            rec.send_columns(entity, indexes=index,
+            rec.send_columns(entity, indexes=at_k,
                              columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)),
                              strict=True)
 
-        scalars(f"/{name}/contour_error", data["contour_error"])
-        tracking = data["reference"] - pos
-        command = data["command"]
+        ce = np.asarray(chunk.contour_error, dtype=float)
+        scalars(layout.contour_error(name), ce)
+        scalars(layout.contour_error_log10(name), np.log10(np.maximum(ce, layout.CONTOUR_ERROR_FLOOR_MM)))
+        tracking = np.asarray(chunk.reference, dtype=float) - pos
+        command = np.asarray(chunk.command, dtype=float)
         for i, a in enumerate(self.axis_names):
-            scalars(f"/{name}/tracking_error/{a}", tracking[:, i])
-            scalars(f"/{name}/command/{a}", command[:, i])
-        v = data["velocity"][:, self._linear_cols]
-        scalars(f"/{name}/feed", np.sqrt((v * v).sum(axis=1)))
+            scalars(layout.tracking_error(name, a), tracking[:, i])
+            scalars(layout.command(name, a), command[:, i])
+        v = np.asarray(chunk.velocity, dtype=float)[:, self._linear_cols]
+        scalars(layout.feed(name), np.sqrt((v * v).sum(axis=1)))
         if self._program_feed_owner in (None, name):
             # The planned feed is the same for every run: log it once, with the first run.
             self._program_feed_owner = name
-            scalars("/program/feed", data["feed"])
+            scalars(layout.PROGRAM_FEED, chunk.feed)
 
         # Tool path pieces, decimated evenly for very long runs (always keeping the last step).
-        stride = self._tool_stride
-        if stride > 1:
-            sel = (k % stride == 0) | (k == self._total_steps - 1)
-            k_t, p_t = k[sel], pos[sel]
+        last = k == self._total_steps - 1
+        sel = ((k % self._tool_stride == 0) | last) if self._tool_stride > 1 else slice(None)
+        k_t, p_t = k[sel], self._positions3(pos[sel])
+        feed_move = np.asarray(chunk.feed_move, dtype=bool)
+        s.feed_error.append(ce[sel][feed_move[sel]])
+        s.last_point = self._send_pieces(layout.tool_path(name), rr.LineStrips3D, p_t, k_t, s.last_point)
+        if self._tool_2d_stride > self._tool_stride:
+            sel2 = (k_t % self._tool_2d_stride == 0) | (k_t == self._total_steps - 1)
+            k2, p2 = k_t[sel2], p_t[sel2][:, self._plane]
         else:
-            k_t, p_t = k, pos
-        pts = self._positions3(p_t)
-        if s.last_point is not None:
-            pts = np.vstack([s.last_point[None, :], pts])
-            k_t = np.concatenate([[-1], k_t])  # the carried point's step is never used as a label
-        P = TOOL_PIECE_POINTS
-        full = (pts.shape[0] - 1) // P
-        pieces = []
-        if full:
-            # Equal-length pieces as one (m, P + 1, 3) array: rerun's numpy fast path (a list
-            # of arrays costs a Python conversion per piece). Neighbours share an end point.
-            pieces.append((pts[np.arange(full)[:, None] * P + np.arange(P + 1)], k_t[np.arange(1, full + 1) * P]))
-        if pts.shape[0] - 1 > full * P:
-            pieces.append((pts[None, full * P:], k_t[-1:]))
-        for strips, ke in pieces:
-            rec.send_columns(
-                f"/{name}/tool_path",
-                indexes=[rr.TimeColumn("time", duration=(ke * self.ts_ns).astype("timedelta64[ns]")),
-                         rr.TimeColumn("step", sequence=ke)],
-                columns=rr.LineStrips3D.columns(strips=strips),
-                strict=True,
-            )
-        s.last_point = pts[-1].copy()
+            k2, p2 = k_t, p_t[:, self._plane]
+        s.last_point_2d = self._send_pieces(layout.tool_path_2d(name), rr.LineStrips2D, p2, k2, s.last_point_2d)
+
+        # Samples of the magnified path, drawn when the run ends (its factor needs every error).
+        selm = (k % self._magnified_stride == 0) | last
+        s.samples["p3"].append(self._positions3(pos[selm]).astype(np.float64))
+        s.samples["foot_segment"].append(np.asarray(chunk.foot_segment)[selm])
+        s.samples["foot_arc"].append(np.asarray(chunk.foot_arc, dtype=float)[selm])
+        s.samples["feed_move"].append(feed_move[selm])
         s.rows += n
+
+    def _send_pieces(self, entity: str, archetype, points: np.ndarray, steps: np.ndarray, carried):
+        """Send a path's new samples as pieces joined to the last piece's end; returns the new end."""
+        if points.shape[0] == 0:
+            return carried
+        if carried is not None:
+            points = np.vstack([carried[None, :], points])
+            steps = np.concatenate([[-1], steps])  # the carried point's step is never used as a label
+        for strips, at in _pieces(points, steps, TOOL_PIECE_POINTS):
+            self.rec.send_columns(entity, indexes=[
+                self._rr.TimeColumn("time", duration=(at * self.ts_ns).astype("timedelta64[ns]")),
+                self._rr.TimeColumn("step", sequence=at)], columns=archetype.columns(strips=strips), strict=True)
+        return points[-1].copy()
 
     # -- lifetime -------------------------------------------------------------------------
 
@@ -576,15 +624,21 @@ class Recording:
         """Flush and close the file (idempotent).
 
         Called on success and on failure alike (``with`` does it): after an interruption the
-        file holds every chunk simulated before it, and is complete (footer written).
+        file holds every chunk simulated before it, and is complete (footer written); a run
+        that stopped before its end gets its magnified path of what it did.
         """
         if self._closed:
             return
-        self._closed = True
         try:
-            self.rec.flush()
+            for s in self._streams.values():
+                if s.rows and not s.finished:
+                    self._finish(s.name, stopped=True)
         finally:
-            self.rec.disconnect()
+            self._closed = True
+            try:
+                self.rec.flush()
+            finally:
+                self.rec.disconnect()
 
     def __enter__(self) -> "Recording":
         return self
@@ -598,6 +652,44 @@ class Recording:
             self.close()
         except Exception:  # noqa: BLE001
             pass
+
+
+def _format(value, fmt: str) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    try:
+        return fmt.format(value)
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def _run_label(name: str, d: dict) -> str:
+    return f"{name} **UNSTABLE**" if d.get("unstable") else name
+
+
+def _run_metrics_text(name: str, d: dict) -> str:
+    """One run's metrics as a markdown table: label, value with unit, JSON field."""
+    rows = []
+    shown = set()
+    for label, key, unit, fmt in _METRIC_ROWS:
+        if key in d:
+            rows.append(f"| {label} | {_format(d[key], fmt)} {unit} | `{key}` |")
+            shown.add(key)
+    for key, value in d.items():
+        if key not in shown:
+            rows.append(f"| {key.replace('_', ' ')} | {_format(value, '{:.6g}')} | `{key}` |")
+    return f"**{_run_label(name, d)}**\n\n| metric | value | field |\n|---|--:|---|\n" + "\n".join(rows) + "\n"
+
+
+def _metrics_table(runs: dict) -> str:
+    """Every finished run's headline metrics, one row each (units in the headers)."""
+    head = "| run | " + " | ".join(h for h, _ in _TABLE_COLUMNS) + " |"
+    rule = "|---|" + "--:|" * len(_TABLE_COLUMNS)
+    body = [f"| {_run_label(name, d)} | " + " | ".join(_format(d.get(k), "{:.4g}") for _, k in _TABLE_COLUMNS) + " |"
+            for name, d in runs.items()]
+    return "\n".join([head, rule, *body]) + "\n"
 
 
 def record_runs(path, planned, specs: Iterable, runs: Iterable) -> None:
