@@ -1,4 +1,5 @@
-"""The ``contourlab`` command line: ``run``, ``compare``, ``check``, ``paper``, ``bench``.
+"""The ``contourlab`` command line: ``run``, ``compare``, ``check``, ``paper``, ``bench``, ``identify``,
+``view``.
 
 Each command lives in its own module of this package and provides ``register(subparsers)``,
 which adds its parser and sets ``func`` to a function ``(args) -> int`` (the exit code).
@@ -12,7 +13,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ("run", "compare", "check", "paper", "bench", "identify")
+COMMANDS = ("run", "compare", "check", "paper", "bench", "identify", "view")
 
 
 def build_parser() -> argparse.ArgumentParser:
