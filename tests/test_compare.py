@@ -77,9 +77,13 @@ def test_compare_every_output(tmp_path, short_program, capsys):
         ce = scalars(temporal, f"/{name}/contour_error")
         assert len(ce) == steps
         assert ce.max() == pytest.approx(obj["contour_error_max_mm"], rel=1e-12)
-        assert {f"/{name}/tracking_error/X", f"/{name}/command/Y", f"/{name}/feed", f"/{name}/tool_path"} <= set(temporal)
-        assert f"/{name}/metrics" in static
-    assert "/program/path" in static
+        assert {f"/{name}/tracking_error/X", f"/{name}/command/Y", f"/{name}/feed", f"/{name}/tool_path",
+                f"/{name}/tool_path_2d", f"/{name}/contour_error_log10"} <= set(temporal)
+        assert {f"/{name}/metrics", f"/{name}/magnified_path"} <= set(static)
+    assert {"/program/path", "/program/path_2d", "/program/info"} <= set(static)
+    # The table of every run, one row each in the order run.
+    rows = [line.split(" | ")[0].strip("| ") for line in static["/metrics"]["TextDocument:text"][0].splitlines()[2:]]
+    assert rows == names
 
     # --npz: shared time and reference, per-controller arrays.
     with np.load(out["npz"]) as z:

@@ -291,11 +291,11 @@ def format_magnification(m: float) -> str:
 
 def format_length(mm: float) -> str:
     """A length for a reader, three significant digits in mm, µm or nm (``"3.32 mm"``,
-    ``"71 µm"``, ``"4.2 nm"``)."""
+    ``"71 µm"``, ``"0.69 µm"``, ``"4.2 nm"``): machining speaks of tenths of a micrometre."""
     a = abs(mm)
     if a >= 1.0 or a == 0.0 or not math.isfinite(mm):
         return f"{mm:.3g} mm"
-    if a >= 1e-3:
+    if a >= 1e-4:
         return f"{mm * 1e3:.3g} µm"
     return f"{mm * 1e6:.3g} nm"
 
