@@ -356,7 +356,8 @@ def magnified_points(planned, points3: np.ndarray, foot_segment: np.ndarray, foo
     drawn = np.asarray(feed_move, dtype=bool)
     if not drawn.any():
         return out
-    feet = planned.path.points(np.asarray(foot_segment, dtype=np.int32)[drawn], np.asarray(foot_arc, dtype=float)[drawn])
+    feet = planned.path.points(np.asarray(foot_segment, dtype=np.int32)[drawn],
+                               np.asarray(foot_arc, dtype=float)[drawn])
     deviation = magnification * (points3[drawn] - feet)
     if clip_mm is not None:
         length = np.sqrt((deviation * deviation).sum(axis=1))

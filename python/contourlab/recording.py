@@ -32,8 +32,9 @@ Timelines ``time`` (duration, exactly ``k * Ts``) and ``step`` (sequence, ``k``)
     The same pieces in the main plane (LineStrips2D), at most :data:`TOOL_2D_MAX_POINTS`.
 ``/<c>/magnified_path``
     Static LineStrips2D of ``foot + M (P - foot)`` in the main plane, logged when the run
-    ends: the contour error magnified by a 1-2-5 factor M
-    (:func:`~contourlab.presentation.error_magnification`, as in the PNG figures), at most
+    ends: the contour error magnified by a 1-2-5 factor M that makes its typical (95th
+    percentile) feed-move error 6 % of the drawing, the largest 1 % clipped at 25 %
+    (:func:`~contourlab.presentation.error_magnification`), at most
     :data:`~contourlab.presentation.MAGNIFIED_MAX_POINTS` samples, broken outside feed moves.
 ``/<c>/contour_error``
     Distance to the exact programmed path, mm, one row per control step.
@@ -84,7 +85,6 @@ from .presentation import (  # noqa: F401  (names re-exported: callers import th
     drawing_extent,
     error_magnification,
     feed_points,
-    format_length,
     is_spatial,
     magnified_points,
     main_plane,
@@ -177,8 +177,8 @@ class _Stream:
         self.finished = False
         # Every ``magnified stride``-th sample: X, Y, Z, foot point, feed move.
         self.samples: dict[str, list] = {"p3": [], "foot_segment": [], "foot_arc": [], "feed_move": []}
-        # Feed-move contour error at the tool-path stride (exact up to TOOL_MAX_POINTS steps):
-        # what the magnification is chosen from, as the PNG figures choose it.
+        # Feed-move contour error at the tool-path stride (every step up to TOOL_MAX_POINTS):
+        # what the magnification is chosen from, by percentiles as the PNG figures are.
         self.feed_error: list[np.ndarray] = []
 
 
@@ -200,7 +200,8 @@ def _pieces(points: np.ndarray, steps: np.ndarray, size: int):
     full = (points.shape[0] - 1) // size
     out = []
     if full:
-        out.append((points[np.arange(full)[:, None] * size + np.arange(size + 1)], steps[np.arange(1, full + 1) * size]))
+        rows = np.arange(full)[:, None] * size + np.arange(size + 1)
+        out.append((points[rows], steps[np.arange(1, full + 1) * size]))
     if points.shape[0] - 1 > full * size:
         out.append((points[None, full * size:], steps[-1:]))
     return out
@@ -382,7 +383,8 @@ class Recording:
             f"**machine** `{m.name}`: axes {m.axis_names}, Ts = {m.ts * 1e3:g} ms  \n"
             f"**steps** planned {self._program_steps} ({self._program_steps * m.ts:.3f} s), "
             f"simulated {self._total_steps} per run (+{settle * m.ts:.3g} s settling)  \n"
-            f"**paths** in {name}, each run's error magnified by the factor in its title"
+            f"**paths** in {name}; each run's contour error magnified by the factor in its title "
+            f"(the largest 1 % clipped at {PEAK_SHARE * self._extent:.3g} mm)"
         )
 
     def _log_styles(self, s: _Stream) -> None:

@@ -7,13 +7,17 @@ The layout opens readable at 1280 x 800 and up, side panels collapsed:
   path, the run's tool path, and its tool path with the contour error magnified, the factor
   and the peak error in the view's title, a scale bar in mm); for programs that rise off
   that plane a 3-D view framed on the part (grid spacing in its title) comes first; below
-  them the program's facts and the table of every run's metrics;
+  them, in tabs, the table of every run's metrics (open) and the program's facts;
 * right, the signals over time, one colour per run throughout: contour error as log10 of
   mm (runs a thousand times apart stay readable on one plot), then tracking error and
   velocity command with one plot per axis, then the feed.
 
 Paths follow the time cursor (what was cut up to then); the magnified paths and the texts
-are static (what the run did).
+are static (what the run did). The time panel follows the end of the data: a file opens on
+the whole run, a live recording draws as it is simulated.
+
+The layout is sent when the recording opens, when a run is added and when a run ends (its
+magnification is known only then); the viewer shows the last one.
 """
 
 from __future__ import annotations
@@ -114,7 +118,8 @@ class RunFigure:
         """Its 2-D view's name: the factor and the peak, as the PNG figures state them."""
         if self.magnification is None:
             return f"{self.name}: {plane} (mm)"
-        text = f"{self.name}: error ×{format_magnification(self.magnification)}, max {format_length(self.peak_mm or 0.0)}"
+        factor = format_magnification(self.magnification)
+        text = f"{self.name}: error ×{factor}, max {format_length(self.peak_mm or 0.0)}"
         if self.clipped_mm is not None:
             text += f", clipped at {self.clipped_mm:.3g} mm"
         if self.stopped_s is not None:
@@ -222,8 +227,12 @@ def blueprint(scene: Scene):
         rrb.TextDocumentView(name="program", origin=PROGRAM_INFO),
         active_tab=0,
     )
+    # The drawings take two thirds of the height, the 3-D view as much as 1.2 rows of runs.
     shares = ([1.2] if scene.part_3d is not None else []) + ([rows] if paths else [])
-    left = rrb.Vertical(*geometry, texts, row_shares=[2.1 * x / sum(shares) for x in shares] + [1]) if geometry else texts
+    if geometry:
+        left = rrb.Vertical(*geometry, texts, row_shares=[2.1 * x / sum(shares) for x in shares] + [1])
+    else:
+        left = texts
 
     linked = rrb.TimeAxis(link=LinkAxis.LinkToGlobal)
     per_run = [f"+ {contour_error_log10(c)}" for c in names] or ["- /**"]
