@@ -290,3 +290,21 @@ def test_lengths_scale_bars_and_planes_for_a_reader():
         part = feed_points(pts, offsets, rapid)
         assert main_plane(pts) == (0, 1)
         assert is_spatial(part, (0, 1)) is spatial
+
+
+def test_per_axis_legends_give_way_when_they_would_not_fit(tmp_path):
+    # Five runs: a legend of five does not fit a per-axis plot at 1280 x 800 (rhc-reference
+    # would be the one left out); the contour-error plot keeps the key.
+    planned = plan(small_program(), Machine.preset("paper-xy"))
+    names = ["p", "pff", "ccc", "rhc-foot", "rhc-reference"]
+    rrd = tmp_path / "five.rrd"
+    with Recording(rrd, planned, names):
+        pass
+    root, _ = read_blueprint(rrd)
+    contour, tracking, command, _feed = root["children"][1]["children"]
+    assert contour["props"].get("PlotLegend:visible", [True]) == [True]
+    assert contour["contents"] == [f"+ /{c}/contour_error_log10" for c in names]
+    for view in tracking["children"] + command["children"]:
+        assert view["props"]["PlotLegend:visible"] == [False]
+    # Five runs' drawings in two columns.
+    assert root["children"][0]["children"][0]["props"]["ContainerBlueprint:grid_columns"] == [2]

@@ -241,10 +241,10 @@ def blueprint(scene: Scene):
         axis_x=linked, plot_legend=rrb.PlotLegend(corner="LeftBottom"),
     )
 
-    # A legend of every run fits a per-axis plot of two side by side; three side by side at
-    # 1280 px are too small for one that leaves the data visible: there the key is the
-    # contour-error plot's (the runs have the same colours everywhere).
-    legend = rrb.PlotLegend(corner="LeftTop", visible=len(axes) <= 2)
+    # At 1280 x 800 a per-axis plot, two side by side, holds a legend of four runs; three side
+    # by side or more runs and the legend would hide the data or drop runs: there the key is
+    # the contour-error plot's (the runs have the same colours everywhere).
+    legend = rrb.PlotLegend(corner="LeftTop", visible=len(axes) <= 2 and len(names) <= 4)
 
     def per_axis(title: str, short: str, unit: str, entity) -> rrb.Horizontal:
         return rrb.Horizontal(*[
