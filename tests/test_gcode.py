@@ -359,7 +359,7 @@ def test_arc_errors(text, line, col, message):
     ("M0 M3 M6 M8 M3", 1, 13, "Too many M codes on line"),
     ("G1 X1", 1, 1, "Cannot do G1 with zero feed rate"),
     ("G0 X1\nN5 G1 Y1", 2, 4, "Cannot do G1 with zero feed rate"),
-    ("G1 F0 X1", 1, 1, "Cannot do G1 with zero feed rate"),
+    ("G1 F0 X1", 1, 4, "Cannot do G1 with zero feed rate (F0)"),
     ("G1\n", 1, 1, "Cannot do G1 with zero feed rate"),
     ("G4", 1, 1, "Dwell time missing with G4"),
     ("G4 P-1", 1, 4, "Negative P word used"),
@@ -386,7 +386,7 @@ def test_arc_errors(text, line, col, message):
     ("G0 X1 L2", 1, 7, "L word with no canned cycle or G10 to use it"),
     ("G1 X" + "9" * 400 + " F1", 1, 4, "Number out of range"),
     ("G1 X1e300", 1, 6, "E word"),
-    ("G1 X900000000000 F1", 1, 1, "coordinate out of range"),
+    ("G1 X900000000000 F1", 1, 4, "coordinate out of range: X"),
 ])
 def test_validation_errors(text, line, col, message):
     got = where(text)
@@ -531,12 +531,19 @@ def test_parse_file_errors_are_gcode_errors_on_line_0(tmp_path):
     with pytest.raises(GCodeError) as info:
         parse_file(tmp_path)  # a directory
     assert info.value.line == 0
+
+
+def test_bytes_that_are_not_utf8_are_reported_at_their_line_and_column_and_allowed_in_comments(tmp_path):
     bad = tmp_path / "latin1.ngc"
-    bad.write_bytes(b"G1 X1 F60\n(caf\xe9)\n")
+    bad.write_bytes(b"G1 X1 F60 (caf\xe9)\n; 90\xb0 corner\nG1 Y\xb2\n")
     with pytest.raises(GCodeError) as info:
         parse_file(bad)
-    assert info.value.line == 0
-    assert "not UTF-8" in info.value.message and "line 2" in info.value.message
+    assert (info.value.line, info.value.column) == (3, 5)
+    assert "0xb2" in info.value.message and "not UTF-8" in info.value.message
+    bad.write_bytes(b"G1 X1 F60 (caf\xe9)\n; 90\xb0 corner\n(MSG, \xe9t\xe9)\n")
+    p = parse_file(bad)
+    assert p.end[-1, 0] == 1.0
+    assert parse_gcode(b"G1 X2 F60 (\xff)\n").end[0, 0] == 2.0  # bytes are read as a file is
 
 
 def test_errors_pickle_round_trip():

@@ -21,7 +21,7 @@ import math
 import numpy as np
 import pytest
 
-from contourlab.errors import GCodeError
+from contourlab.errors import GCodeError, PlanningError
 from contourlab.machine import Machine
 from contourlab.planner import CENTRIPETAL_SHARE, PlannedPath, Samples, plan
 from contourlab.program import ARC_CCW, ARC_CW, DWELL, LINE, RAPID, STOP, Program
@@ -527,21 +527,22 @@ def test_feed_above_max_feed_is_clamped_with_one_warning():
 
 def test_moving_an_axis_the_machine_lacks_is_an_error():
     prog = program(polyline([(0, 0, 0), (10, 0, 0), (10, 0, 5)], 100.0), filename="part.nc")
-    with pytest.raises(GCodeError) as exc:
+    with pytest.raises(PlanningError) as exc:
         plan(prog, PAPER)
     e = exc.value
+    assert not isinstance(e, GCodeError)  # the program is valid; the machine lacks an axis
     assert (e.file, e.line, e.column) == ("part.nc", 2, 1)
     assert "program moves Z but machine 'paper-xy' has axes XY" in str(e)
     # A full circle in the XZ plane ends where it starts but still sweeps Z.
     circle = program([(ARC_CW, (10, 0, 0), (10, 0, 0), {"feed": 100.0, "center": (0, 0, 0), "normal": 1})])
-    with pytest.raises(GCodeError, match="moves Z"):
+    with pytest.raises(PlanningError, match="moves Z"):
         plan(circle, PAPER)
     # Standing at a constant Z the machine lacks is fine.
     plan(program(polyline([(0, 0, 3), (10, 0, 3)], 100.0)), PAPER)
 
 
 def test_feed_move_without_feed_is_an_error():
-    with pytest.raises(GCodeError, match="feed rate"):
+    with pytest.raises(PlanningError, match="feed rate"):
         plan(program([(LINE, (0, 0, 0), (10, 0, 0))]), MILL)
 
 

@@ -2,7 +2,9 @@
 
 Every user-facing error is a ``ValueError`` subclass that carries enough to print one line:
 ``GCodeError`` (file, line, column), ``MachineError`` (file and field), ``RunFault`` and its
-kinds (time, axis, G-code line, what to change) and ``OptionError`` (a bad command-line value).
+kinds (time, axis, G-code line, what to change), ``PlanningError`` (a program the machine
+cannot run, at its G-code line), ``OutputError`` (a result file that cannot or must not be
+written) and ``OptionError`` (a bad command-line value).
 """
 
 from __future__ import annotations
@@ -43,8 +45,70 @@ class GCodeError(UserError):
         return (type(self), (self.message, self.file, self.line, self.column))
 
 
+class PlanningError(UserError):
+    """A valid program that cannot be planned on the machine (an axis it lacks, no feed rate).
+
+    Not a :class:`GCodeError`: the program may be fine on another machine. It still names the
+    block's file, line and column where there is one.
+
+    Attributes
+    ----------
+    message : str
+        What is wrong.
+    file : str or None
+        Program file name.
+    line : int
+        1-based line of the block, or 0.
+    column : int
+        1-based column, or 0.
+    """
+
+    def __init__(self, message: str, file: str | None = None, line: int = 0, column: int = 0):
+        self.message = message
+        self.file = file
+        self.line = line
+        self.column = column
+        super().__init__(self.__str__())
+
+    def __str__(self) -> str:
+        if not self.line:
+            return self.message
+        where = f"{self.file or '<string>'}:{self.line}" + (f":{self.column}" if self.column else "")
+        return f"{where}: {self.message}"
+
+    def __reduce__(self):
+        return (type(self), (self.message, self.file, self.line, self.column))
+
+
 class OptionError(UserError):
     """A command-line option has a bad value."""
+
+
+class OutputError(UserError):
+    """A result file cannot be written, or must not be (it is an input, or written twice).
+
+    Attributes
+    ----------
+    reason : str
+        What is wrong with it.
+    path : str
+        The file.
+    option : str
+        What named it (a command-line flag such as ``--json``), or "".
+    exit_code : int
+        2 when refused before any work, 1 when writing failed after the work was done.
+    """
+
+    def __init__(self, reason: str, path: str = "", option: str = "", exit_code: int = 2):
+        self.reason = reason
+        self.path = path
+        self.option = option
+        self.exit_code = exit_code
+        where = f"{option} {path}" if option else path
+        super().__init__(f"{where}: {reason}" if where else reason)
+
+    def __reduce__(self):
+        return (type(self), (self.reason, self.path, self.option, self.exit_code))
 
 
 class RunFault(UserError):
@@ -95,4 +159,7 @@ def report(exc: UserError) -> str:
     """The one line the CLI prints for a user error."""
     if isinstance(exc, GCodeError):
         return str(exc)
+    if isinstance(exc, PlanningError) and exc.line:
+        where = f"{exc.file or '<string>'}:{exc.line}" + (f":{exc.column}" if exc.column else "")
+        return f"{where}: error: {exc.message}"
     return f"contourlab: error: {exc}"

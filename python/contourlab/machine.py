@@ -21,6 +21,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from . import _core
+from . import machine_checks as _machine_checks
 from .errors import UserError
 
 AXIS_LETTERS = "XYZABC"
@@ -102,6 +103,9 @@ class Axis:
     ferror: Optional[float] = None
     min_ferror: Optional[float] = None
 
+    def __post_init__(self):
+        _validate_axis(self)
+
     @property
     def path_coordinate(self) -> int:
         """Index of the path coordinate (0 X, 1 Y, 2 Z) this axis drives, or -1."""
@@ -170,6 +174,12 @@ class Machine:
 
     def __post_init__(self):
         _validate_machine(self, where=f"machine {self.name!r}")
+
+    @property
+    def warnings(self) -> list[str]:
+        """What is valid but likely not meant (a coarsely sampled P loop); the planner passes
+        these on with the program's own warnings."""
+        return _machine_checks.check_machine(self)[1]
 
     @property
     def settled_tolerance(self) -> float:
@@ -351,49 +361,88 @@ def _coerce(value, f, where):
     raise MachineError(f"{where}: unsupported field")  # pragma: no cover
 
 
+#: Units of the axis fields, for messages.
+_AXIS_UNITS = {"kp": "V/mm", "kv": "(mm/s)/V", "wn": "rad/s", "zeta": "", "tau": "s", "design_tau": "s",
+               "design_kv": "(mm/s)/V", "max_velocity": "mm/s", "max_acceleration": "mm/s^2", "max_jerk": "mm/s^3",
+               "encoder_resolution": "mm", "command_limit": "V", "noise_std": "mm", "coulomb": "V",
+               "viscous": "V per mm/s", "load_step": "V", "load_step_time": "s", "load_sine": "V",
+               "load_sine_hz": "Hz", "ferror": "mm", "min_ferror": "mm"}
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _validate_axis(a: Axis) -> None:
+    """Types and ranges of one axis's fields; MachineError names ``axes.<letter>.<field>``."""
+    def bad(field_name, msg):
+        raise MachineError(f"{field_name}: {msg}")
+
+    if not isinstance(a.name, str) or len(a.name) != 1 or a.name not in AXIS_LETTERS:
+        bad(f"axes.{a.name}" if isinstance(a.name, str) and a.name else "axes",
+            f"axis name must be one letter of {AXIS_LETTERS}, got {a.name!r}")
+    pre = f"axes.{a.name}"
+    for name, unit in _AXIS_UNITS.items():
+        v = getattr(a, name)
+        if v is None and name in ("ferror", "min_ferror"):
+            continue
+        if not _is_number(v):
+            bad(f"{pre}.{name}", f"expected a number{f' ({unit})' if unit else ''}, got {v!r}")
+    if isinstance(a.plant_order, bool) or a.plant_order not in (1, 2):
+        bad(f"{pre}.plant_order", f"must be 1 or 2, got {a.plant_order!r}")
+    for name in ("kv", "wn", "zeta", "tau", "design_tau", "design_kv", "max_velocity", "max_acceleration", "max_jerk"):
+        v = getattr(a, name)
+        if not (v > 0) or math.isnan(v):
+            bad(f"{pre}.{name}", f"must be positive, got {v!r}")
+    for name in ("kv", "wn", "zeta", "tau", "design_tau", "design_kv"):
+        if not math.isfinite(getattr(a, name)):
+            bad(f"{pre}.{name}", "must be finite")
+    if not (a.kp > 0) or not math.isfinite(a.kp):
+        bad(f"{pre}.kp", f"must be a positive finite gain in V/mm, got {a.kp!r}: without a position loop "
+            "the axis does not follow its command")
+    for name in ("encoder_resolution", "command_limit", "noise_std", "coulomb", "load_step_time", "load_sine_hz"):
+        v = getattr(a, name)
+        if not (v >= 0) or not math.isfinite(v):
+            bad(f"{pre}.{name}", f"must be a finite number >= 0, got {v!r}")
+    for name in ("viscous", "load_step", "load_sine"):
+        if not math.isfinite(getattr(a, name)):
+            bad(f"{pre}.{name}", "must be finite")
+    for name in ("ferror", "min_ferror"):
+        v = getattr(a, name)
+        if v is not None and (not (v > 0) or math.isnan(v)):
+            bad(f"{pre}.{name}", f"must be a positive number of mm (inf: no limit), got {v!r}")
+
+
 def _validate_machine(m: Machine, where: str) -> None:
     def bad(field_name, msg):
         raise MachineError(f"{field_name}: {msg}")
 
+    if not isinstance(m.axes, tuple) or not all(isinstance(a, Axis) for a in m.axes):
+        bad("axes", f"must be a tuple of Axis, got {type(m.axes).__name__}")
     if not 1 <= len(m.axes) <= _core.MAX_AXES:
         bad("axes", f"a machine has 1 to {_core.MAX_AXES} axes, got {len(m.axes)}")
     seen = set()
     for a in m.axes:
-        if a.name not in AXIS_LETTERS:
-            bad(f"axes.{a.name}", f"axis letter must be one of {AXIS_LETTERS}")
         if a.name in seen:
             bad(f"axes.{a.name}", "axis appears twice")
         seen.add(a.name)
-        pre = f"axes.{a.name}"
-        for name in ("kv", "wn", "zeta", "tau", "design_tau", "design_kv", "max_velocity", "max_acceleration", "max_jerk"):
-            v = getattr(a, name)
-            if not (v > 0) or math.isnan(v):
-                bad(f"{pre}.{name}", f"must be positive, got {v!r}")
-        for name in ("kv", "wn", "zeta", "tau", "design_tau", "design_kv"):
-            if not math.isfinite(getattr(a, name)):
-                bad(f"{pre}.{name}", "must be finite")
-        for name in ("kp", "encoder_resolution", "command_limit", "noise_std", "coulomb", "load_step_time", "load_sine_hz"):
-            v = getattr(a, name)
-            if not (v >= 0) or not math.isfinite(v):
-                bad(f"{pre}.{name}", f"must be a finite number >= 0, got {v!r}")
-        for name in ("viscous", "load_step", "load_sine"):
-            if not math.isfinite(getattr(a, name)):
-                bad(f"{pre}.{name}", "must be finite")
-        for name in ("ferror", "min_ferror"):
-            v = getattr(a, name)
-            if v is not None and (not (v > 0) or math.isnan(v)):
-                bad(f"{pre}.{name}", f"must be a positive number of mm (inf: no limit), got {v!r}")
-        if a.plant_order not in (1, 2):
-            bad(f"{pre}.plant_order", f"must be 1 or 2, got {a.plant_order!r}")
-    if m.end_tolerance is not None and (not (m.end_tolerance > 0) or not math.isfinite(m.end_tolerance)):
-        bad("machine.end_tolerance", f"must be a positive finite number of mm, got {m.end_tolerance!r}")
     for name in ("ts", "substep", "rapid_rate", "max_feed", "junction_deviation"):
         v = getattr(m, name)
+        if not _is_number(v):
+            bad(f"machine.{name}", f"expected a number, got {v!r}")
         if not (v > 0) or not math.isfinite(v):
             bad(f"machine.{name}", f"must be a positive finite number, got {v!r}")
+    if m.end_tolerance is not None and (not _is_number(m.end_tolerance) or not (m.end_tolerance > 0)
+                                        or not math.isfinite(m.end_tolerance)):
+        bad("machine.end_tolerance", f"must be a positive finite number of mm, got {m.end_tolerance!r}")
     if m.substep > m.ts:
         bad("machine.substep", f"must not exceed ts ({m.ts} s)")
     if m.profile not in ("trapezoid", "scurve"):
         bad("machine.profile", f"must be 'trapezoid' or 'scurve', got {m.profile!r}")
-    if m.seed < 0:
-        bad("machine.seed", "must be >= 0")
+    if isinstance(m.seed, bool) or not isinstance(m.seed, int) or m.seed < 0:
+        bad("machine.seed", f"must be an integer >= 0, got {m.seed!r}")
+    if not isinstance(m.name, str) or not isinstance(m.description, str):
+        bad("machine.name", "name and description must be strings")
+    errors, _ = _machine_checks.check_machine(m)
+    if errors:
+        bad(*errors[0])

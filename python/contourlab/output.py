@@ -1,30 +1,80 @@
-"""Writing result files atomically: a file is either complete or absent, never half-written
-(an interrupted run leaves no truncated ``--json``/``--npz``/``--plot``)."""
+"""Writing result files so that nothing is lost and nothing is half-written.
+
+A regular file (or a name not yet taken) is written atomically: to a temporary file beside it,
+then renamed into place, so an interrupted run leaves it complete or absent, never truncated.
+A symbolic link keeps pointing where it points: the file it resolves to is what gets replaced.
+Anything that is not a regular file (``/dev/null``, a FIFO, a terminal, ``/dev/stdout``) is
+written through, in place: renaming over a device node would replace it with a regular file.
+
+:func:`check_outputs` refuses, before any work is done, an output that cannot be created, that
+is one of the inputs, or that another output also writes.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import stat
+import sys
 import tempfile
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
+from .errors import OutputError
+
 
 def write_atomic(path, write: Callable[[str], None]) -> None:
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it into place."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=directory)
+    """Write ``path`` by calling ``write(name)``: atomically for a regular file, in place otherwise.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write. A symlink is followed (the link stays); a device, FIFO or
+        ``/dev/stdout`` is written through.
+    write : callable(str)
+        Writes the whole file to the name it is given (a temporary file beside the target, or
+        the target itself when written through).
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written (no such directory, no space, permission); nothing is left
+        behind but what a write-through target already received.
+    """
+    target, in_place = _destination(path)
+    try:
+        if in_place:
+            # Our own buffered stdout/stderr may be the same file: what is buffered goes first.
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (OSError, ValueError, AttributeError):
+                    pass
+            write(str(target))
+            return
+        _replace_atomically(target, write)
+    except OSError as exc:
+        raise OutputError(f"cannot write: {exc.strerror or exc}", path=str(path), exit_code=1) from None
+
+
+def _replace_atomically(target: Path, write: Callable[[str], None]) -> None:
+    directory = target.parent if str(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=directory)
     os.close(fd)
     try:
         write(tmp)
-        # mkstemp makes the file private (0600); give it the mode a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        # mkstemp makes the file private (0600); give it the mode a plain open() would, or the
+        # mode of the file it replaces.
+        try:
+            mode = stat.S_IMODE(os.stat(target).st_mode)
+        except FileNotFoundError:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)
@@ -33,8 +83,114 @@ def write_atomic(path, write: Callable[[str], None]) -> None:
         raise
 
 
+def _destination(path) -> tuple[Path, bool]:
+    """Where ``path`` is written and whether in place: ``(file, True)`` for a device, FIFO,
+    socket or a file descriptor alias (``/dev/stdout``, ``/proc/self/fd/1``), else the path a
+    symlink resolves to (``False``: replace atomically)."""
+    path = Path(path)
+    if _is_descriptor_alias(path):
+        return path, True
+    try:
+        mode = os.stat(path).st_mode  # follows symlinks
+    except (FileNotFoundError, NotADirectoryError):
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        return path, True
+    return Path(os.path.realpath(path)), False
+
+
+def _is_descriptor_alias(path: Path) -> bool:
+    """``/dev/stdout``, ``/dev/fd/N``, ``/proc/self/fd/N``: names of an open descriptor, which a
+    rename could not replace (and must not: the shell's redirection holds the file)."""
+    text = os.path.abspath(path)
+    real = os.path.realpath(path)
+    return (text in ("/dev/stdout", "/dev/stderr") or text.startswith(("/dev/fd/", "/proc/"))
+            or real.startswith("/proc/"))
+
+
+def writes_in_place(path) -> bool:
+    """True if ``path`` is written through (a device, FIFO, ``/dev/stdout``), not replaced."""
+    return _destination(path)[1]
+
+
+def same_file(a, b) -> bool:
+    """True if the names ``a`` and ``b`` are one file (links, ``..`` and hard links resolved)."""
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_writable(path) -> None:
+    """Refuse, before any work, a file that cannot be written.
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a directory, its directory does not exist, or a file cannot be created there
+        (tried: permissions, a read-only file system or ``/proc`` all say so only when tried).
+    """
+    p = Path(path)
+    if not str(path):
+        raise OutputError("empty file name", path=str(path))
+    if p.is_dir():
+        raise OutputError("is a directory", path=str(path))
+    target, in_place = _destination(p)
+    if in_place:
+        if not os.access(target, os.W_OK):
+            raise OutputError("is not writable", path=str(path))
+        return
+    parent = target.parent
+    if not parent.is_dir():
+        shown = p.parent if str(p.parent) else Path(".")
+        raise OutputError(f"directory {str(shown)!r} does not exist", path=str(path))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=parent)
+    except OSError as exc:
+        raise OutputError(f"cannot create a file in {str(parent)!r}: {exc.strerror or exc}", path=str(path)) from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def check_outputs(outputs: Mapping[str, str | None], inputs: Iterable[str | os.PathLike] = ()) -> None:
+    """Refuse an output that is an input, is named by two options, or cannot be written.
+
+    Parameters
+    ----------
+    outputs : mapping of str to path or None
+        Each output by the name to report it under (a command-line flag, ``"--json"``); None
+        or empty values are skipped.
+    inputs : iterable of path
+        Files the work reads (program, machine file, tool table, subroutines).
+
+    Raises
+    ------
+    OutputError
+        The first offending output, its ``option`` set to its name.
+    """
+    inputs = [str(i) for i in inputs if i]
+    seen: dict[str, str] = {}
+    for option, value in outputs.items():
+        if not value:
+            continue
+        value = str(value)
+        for src in inputs:
+            if same_file(value, src):
+                raise OutputError(f"that is the input file {src}; choose another name", path=value, option=option)
+        for other, prev in seen.items():
+            if same_file(value, prev):
+                raise OutputError(f"{other} writes the same file; choose another name", path=value, option=option)
+        seen[option] = value
+        try:
+            check_writable(value)
+        except OutputError as exc:
+            raise OutputError(exc.reason, path=value, option=option) from None
+
+
 def write_json(path, data) -> None:
-    """Write JSON (indented, NaN written as null) atomically."""
+    """Write JSON (indented, NaN written as null); see :func:`write_atomic`."""
 
     def clean(x):
         if isinstance(x, float) and not np.isfinite(x):
@@ -49,19 +205,20 @@ def write_json(path, data) -> None:
             return clean(x.tolist())
         return x
 
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(clean(data), fh, indent=2)
-            fh.write("\n")
+    text = json.dumps(clean(data), indent=2) + "\n"
+
+    def write(name):
+        with open(name, "w", encoding="utf-8") as fh:
+            fh.write(text)
 
     write_atomic(path, write)
 
 
 def write_npz(path, **arrays) -> None:
-    """Write a ``.npz`` of named arrays atomically."""
+    """Write a ``.npz`` of named arrays; see :func:`write_atomic`."""
 
-    def write(tmp):
-        with open(tmp, "wb") as fh:
+    def write(name):
+        with open(name, "wb") as fh:
             np.savez(fh, **arrays)
 
     write_atomic(path, write)

@@ -38,7 +38,7 @@ from typing import Iterator, Optional
 import numpy as np
 
 from . import _core
-from .errors import GCodeError
+from .errors import PlanningError
 from .geometry import build_path
 from .machine import Machine
 from .program import ARC_CCW, ARC_CW, AXIS_NAMES, DWELL, LINE, RAPID, STOP, Program
@@ -402,11 +402,13 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
 
     Parameters
     ----------
-    program : Program
-        Parsed program: positions mm, feeds mm/s, inverse times and dwells s.
-    machine : Machine
+    program : Program or path
+        Parsed program: positions mm, feeds mm/s, inverse times and dwells s; or a G-code file
+        (read with :func:`contourlab.parse_file`).
+    machine : Machine or str or path
         Axis limits (mm/s, mm/s², mm/s³), rapid rate and maximum feed (mm/s), junction
-        deviation (mm), profile kind and control period Ts (s).
+        deviation (mm), profile kind and control period Ts (s); or a preset name or a machine
+        TOML file (:meth:`Machine.load`).
 
     Returns
     -------
@@ -415,13 +417,18 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
 
     Raises
     ------
-    GCodeError
+    PlanningError
         A block moves an axis the machine lacks, or a feed move has no positive feed rate;
         file and line are the block's, column 1.
+    TypeError
+        ``program`` or ``machine`` is of neither kind.
     """
+    from .arguments import check_plan_arguments
+
+    program, machine = check_plan_arguments(program, machine)
     n = len(program)
     path = build_path(program)
-    warnings = list(program.warnings)
+    warnings = list(program.warnings) + machine.warnings
     _check_axes(program, machine)
     motion = program.motion
     length = np.asarray(path.lengths, dtype=np.float64)
@@ -546,7 +553,7 @@ def _run_boundaries(limit: np.ndarray, v_trap: np.ndarray, cap: np.ndarray) -> n
 
 
 def _check_axes(program: Program, machine: Machine) -> None:
-    """Raise GCodeError at the first block that moves an axis (X, Y, Z) the machine lacks."""
+    """Raise PlanningError at the first block that moves an axis (X, Y, Z) the machine lacks."""
     have = set(machine.path_coordinates)
     missing = [c for c in range(3) if c not in have]
     if not missing:
@@ -561,7 +568,7 @@ def _check_axes(program: Program, machine: Machine) -> None:
         hits = np.flatnonzero(moves)
         if hits.size:
             i = int(hits[0])
-            raise GCodeError(
+            raise PlanningError(
                 f"program moves {AXIS_NAMES[c]} but machine {machine.name!r} has axes {machine.axis_names}",
                 file=program.filename,
                 line=int(program.line[i]),
@@ -583,7 +590,7 @@ def _programmed_speed(program, machine, length, is_feed, moving, warnings) -> np
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         what = "inverse time" if inverse[i] else "feed rate"
-        raise GCodeError(
+        raise PlanningError(
             f"feed move without a positive {what} (got {speed[i]:g} mm/s)",
             file=program.filename, line=int(program.line[i]), column=1,
         )

@@ -148,8 +148,8 @@ def simulate(
     ----------
     planned : contourlab.planner.PlannedPath
         The planned program (its machine, exact path and samples).
-    spec : ControllerSpec, optional
-        Controller and tuning; P control by default.
+    spec : ControllerSpec or str, optional
+        Controller and tuning; P control by default; a name takes the controller's defaults.
     keep : bool
         Keep the per-step arrays (reference, position, velocity, command, foot point);
         otherwise only the contour error and feed-move mask stay in memory.
@@ -185,7 +185,13 @@ def simulate(
         The run settled farther than ``machine.settled_tolerance`` from the program's end point.
     OptionError
         If the run would exceed :data:`MAX_STEPS` control steps.
+    TypeError
+        ``planned`` is not a PlannedPath, or ``spec`` neither a ControllerSpec nor a controller
+        name (``"p"``, ``"rhc"``, ``"rhc-reference"``).
     """
+    from .arguments import check_simulate_arguments
+
+    planned, spec = check_simulate_arguments(planned, spec)
     spec = spec or ControllerSpec()
     machine = planned.machine
     program = planned.program

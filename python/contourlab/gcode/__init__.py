@@ -55,8 +55,9 @@ def parse_gcode(text: str, filename: str | None = None, start=(0.0, 0.0, 0.0), *
 
     Parameters
     ----------
-    text : str
-        The program text; lines end with ``\\n`` (a trailing ``\\r`` is ignored).
+    text : str or bytes
+        The program text; lines end with ``\\n`` (a trailing ``\\r`` is ignored). Bytes are
+        read as UTF-8 (bytes that are not UTF-8 are allowed inside comments only).
     filename : str, optional
         Named in errors and kept on the program.
     start : sequence of 3 float
@@ -85,12 +86,14 @@ def parse_gcode(text: str, filename: str | None = None, start=(0.0, 0.0, 0.0), *
         The first invalid or unsupported word: message, file, 1-based line and column (the
         subroutine file and its line when the error is in one).
     """
-    try:
-        sx, sy, sz = (float(v) for v in start)
-    except (TypeError, ValueError):
-        raise ValueError(f"start must be three numbers (mm), got {start!r}") from None
-    if not (math.isfinite(sx) and math.isfinite(sy) and math.isfinite(sz)):
-        raise ValueError(f"start must be finite, got {start!r}")
+    from ..arguments import check_start
+
+    sx, sy, sz = check_start(start, "parse_gcode")
+    if isinstance(text, (bytes, bytearray, memoryview)):
+        text = decode_program(bytes(text), filename)
+    elif not isinstance(text, str):
+        raise TypeError(f"parse_gcode: text must be str or bytes (the program's text), got {type(text).__name__}; "
+                        "parse_file reads a file")
     if text.startswith("\ufeff"):
         text = text[1:]
     if tool_table is not None and not isinstance(tool_table, ToolTable):
@@ -169,20 +172,60 @@ def parse_file(path, start=(0.0, 0.0, 0.0), *, block_delete: bool = True, subrou
     Raises
     ------
     GCodeError
-        The file cannot be read or is not UTF-8 text (line 0), or the program is invalid.
+        The file cannot be read (line 0), has bytes that are not UTF-8 outside a comment (their
+        line and column), or the program is invalid.
     """
     name = str(path)
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
         raise GCodeError(f"cannot read program: {exc.strerror or exc}", file=name, line=0, column=0) from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        bad_line = data.count(b"\n", 0, exc.start) + 1
-        raise GCodeError(f"program is not UTF-8 text (byte 0x{data[exc.start]:02x} on line {bad_line})",
-                         file=name, line=0, column=0) from None
+    text = decode_program(data, name)
     del data  # a million-line file: keep one copy of the text, not two
     return parse_gcode(text, filename=name, start=start, block_delete=block_delete,
                        subroutine_path=subroutine_path, tool_table=tool_table,
                        max_loop_iterations=max_loop_iterations)
+
+
+def decode_program(data: bytes, filename: str | None) -> str:
+    """Program bytes as text: UTF-8, with bytes that are not UTF-8 allowed inside comments.
+
+    LinuxCNC reads bytes; a comment is free text, where a Latin-1 degree sign or a word in a
+    legacy code page is common and harmless. Such bytes become U+FFFD there. Outside a comment
+    they are an error at their line and column (characters counted as decoded).
+
+    Raises
+    ------
+    GCodeError
+    """
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        pass
+    text = data.decode("utf-8", errors="surrogateescape")
+    lines = text.split("\n")
+    for number, line in enumerate(lines, start=1):
+        if not any("\udc80" <= c <= "\udcff" for c in line):
+            continue
+        column = _undecodable_outside_comments(line)
+        if column:
+            byte = ord(line[column - 1]) - 0xDC00
+            raise GCodeError(f"byte 0x{byte:02x} is not UTF-8 text (only a comment may hold such bytes)",
+                             filename, number, column)
+        lines[number - 1] = "".join("\ufffd" if "\udc80" <= c <= "\udcff" else c for c in line)
+    return "\n".join(lines)
+
+
+def _undecodable_outside_comments(line: str) -> int:
+    """1-based column of the first undecodable byte outside ``( )`` and ``;`` comments, or 0."""
+    in_paren = False
+    for i, c in enumerate(line):
+        if in_paren:
+            in_paren = c != ")"
+        elif c == "(":
+            in_paren = True
+        elif c == ";":
+            return 0
+        elif "\udc80" <= c <= "\udcff":
+            return i + 1
+    return 0

@@ -76,7 +76,9 @@ def arc_center(motion, normal, start, end, ijk, r, ijk_absolute, scale, inch, of
                  f"end=({n1}{_fmt((e1 - f1) / scale)},{n2}{_fmt((e2 - f2) / scale)}) "
                  f"r1={_fmt(r1 / scale)} r2={_fmt(r2 / scale)}")
         if r1 < RADIUS_TOLERANCE_MM or r2 < RADIUS_TOLERANCE_MM:
-            raise LineError(f"Zero-radius arc: {where}", keys)
+            if min(r1, r2) == 0.0:
+                raise LineError(f"Zero-radius arc: {where}", keys)
+            raise LineError(f"Arc radius below the smallest arc radius, {_smallest(scale, inch)}: {where}", keys)
         tol = (CENTER_ARC_TOLERANCE_INCH if inch else CENTER_ARC_TOLERANCE_MM) * scale
         abs_err = abs(r1 - r2)
         rel_err = abs_err / max(r1, r2)
@@ -94,7 +96,10 @@ def arc_center(motion, normal, start, end, ijk, r, ijk_absolute, scale, inch, of
             raise LineError(f"Arc radius too small to reach end point: R{abs(r):g} but the end is "
                             f"{2 * half / scale:.4f} away", (("L", "R", 1),))
         if radius < RADIUS_TOLERANCE_MM:
-            raise LineError("Zero-radius arc (R is zero)", (("L", "R", 1),))
+            if radius == 0.0:
+                raise LineError("Zero-radius arc (R is zero)", (("L", "R", 1),))
+            raise LineError(f"Arc radius R{abs(r):g} is below the smallest arc radius, {_smallest(scale, inch)}",
+                            (("L", "R", 1),))
         if half / radius > 1.0 - 1e-12:
             half = radius  # allow a small error for a semicircle (rs274ngc)
         if (motion == 20) == (r > 0):
@@ -123,3 +128,8 @@ def check_arc_words(ijk_given: bool, r, normal, x, y, z, keys) -> None:
             pair = sorted((AXIS[a1], AXIS[a2]))
             raise LineError(f"{pair[0]} and {pair[1]} words missing for arc in {PLANE_NAMES[normal]} plane "
                             "(a radius-format arc cannot be a full circle)", keys)
+
+
+def _smallest(scale: float, inch: bool) -> str:
+    """The smallest arc radius (LinuxCNC's tolerance) in the program's units."""
+    return f"{RADIUS_TOLERANCE_MM / scale:g} {'in' if inch else 'mm'}"

@@ -40,6 +40,8 @@ def run_cycle(ip, motion: int, v: dict) -> None:
     """
     keys = (("G", motion), ("AXIS",), ("FIRST",))
     if ip.feed_rate == 0.0:
+        if v.get("F") is not None:
+            raise LineError("Cannot feed with zero feed rate (canned cycle; F0)", (("L", "F", 1),))
         raise LineError("Cannot feed with zero feed rate (canned cycle; no F word since the start or the "
                         "last G94)", keys)
     if ip.inverse_time:

@@ -28,6 +28,7 @@ from .owords import Flow, Source
 from .parameters import Parameters
 from .problems import LexError, LineError
 from .reader import MSG_N_WORD, read_block
+from .codes import MAX_COORDINATE_MM
 
 _MSG_PREFIXES = ("msg,", "print,", "debug,", "logopen,", "logappend,", "logclose", "log,")
 
@@ -150,6 +151,9 @@ class Interpreter:
     def emit(self, kind: int, target) -> None:
         """A straight move to a machine position (mm) at rapid (0) or the feed rate (10)."""
         x, y, z = target
+        if not (-MAX_COORDINATE_MM <= x <= MAX_COORDINATE_MM and -MAX_COORDINATE_MM <= y <= MAX_COORDINATE_MM
+                and -MAX_COORDINATE_MM <= z <= MAX_COORDINATE_MM):
+            out_of_range(target)
         if kind == 0:
             self.rec.extend((RAPID, x, y, z, math.nan, self.line, self.normal))
         elif self.inverse_time:
@@ -644,6 +648,8 @@ class Interpreter:
                         raise LineError("Zero F word with inverse time G1 move", (("L", "F", 1),))
                     self._inverse_f = vf
                 elif self.feed_rate == 0.0:
+                    if vf is not None:
+                        raise LineError("Cannot do G1 with zero feed rate (F0)", (("L", "F", 1),))
                     raise LineError("Cannot do G1 with zero feed rate (no F word since the start or since the "
                                     "last G94)", motion_keys)
             self._end_cycle_series()
@@ -670,9 +676,13 @@ class Interpreter:
                 if vf == 0.0:
                     raise LineError("Zero F word with inverse time arc move", (("L", "F", 1),))
             elif self.feed_rate == 0.0:
+                if vf is not None:
+                    raise LineError("Cannot make arc with zero feed rate (F0)", (("L", "F", 1),))
                 raise LineError("Cannot make arc with zero feed rate (no F word since the start or since the "
                                 "last G94)", motion_keys)
             end = self._target(x, y, z)
+            if not all(-MAX_COORDINATE_MM <= c <= MAX_COORDINATE_MM for c in end):
+                out_of_range(end)
             center = arc_center(mtb, self.normal, self.pos, end, (vi, vj, vk) if ijk_flag else (None,) * 3,
                                 vr, self.ijk_absolute, self.scale, self.inch, self.off, motion_keys)
             self.rec.extend((ARC_CW if mtb == 20 else ARC_CCW, end[0], end[1], end[2],
@@ -950,3 +960,10 @@ def collect_plain(words):
     if acc != 0.0:
         raise LineError("Number out of range (overflows to infinity)", (("NONFINITE",),))
     return v, gl, ml, bad
+
+
+def out_of_range(target) -> None:
+    """Raise the error for a move beyond the front end's range, at the word of its axis."""
+    axis = next(i for i, c in enumerate(target) if not -MAX_COORDINATE_MM <= c <= MAX_COORDINATE_MM)
+    raise LineError(f"coordinate out of range: {'XYZ'[axis]} beyond ±{MAX_COORDINATE_MM:g} mm or not finite",
+                    (("L", "XYZ"[axis], 1), ("AXIS",)))

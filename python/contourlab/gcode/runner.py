@@ -185,12 +185,39 @@ def column_of(keys, words, s: str, block_delete: bool) -> int:
     line again (a plain line: nothing to evaluate).
     """
     if words is None:
+        # The word is nearly always near the start: read growing prefixes of a long line rather
+        # than all of it (a 5 MB line of repeated words would take seconds and a GB to point
+        # at column 14). A prefix's last word may be cut short, so it does not count.
+        size = _PREFIX_CHARS
+        while size < len(s):
+            cut = s.rfind(" ", 0, size)
+            if cut > 0:
+                try:
+                    prefix = read_block(s[:cut], block_delete, None).words[:-1]
+                except (LexError, LineError):
+                    prefix = None
+                if prefix:
+                    # Only the first key is settled by a prefix: a later key matching early does
+                    # not rule out the first matching further on.
+                    col = _match(keys[:1], prefix)
+                    if col:
+                        return col
+            size *= 16
         try:
             words = read_block(s, block_delete, None).words
         except LexError as exc:
             return exc.column
+    return _match(keys, words) or 1
+
+
+#: First prefix of a long line searched for an error's word, characters.
+_PREFIX_CHARS = 4096
+
+
+def _match(keys, words) -> int:
+    """1-based column of the first word matching one of ``keys``, or 0."""
     if not words:
-        return 1
+        return 0
     for key in keys:
         kind = key[0]
         if kind == "FIRST":
@@ -231,4 +258,4 @@ def column_of(keys, words, s: str, block_delete: bool) -> int:
                 seen += 1
                 if seen == want:
                     return col
-    return 1
+    return 0

@@ -1,0 +1,183 @@
+"""Whether a machine makes physical sense, beyond each field being in range.
+
+Two things a machine file can get wrong although every number in it is valid:
+
+* the RK4 sub-step cannot integrate the plant: classical RK4 multiplies a mode with pole
+  lambda by ``R(h lambda) = 1 + z + z^2/2 + z^3/6 + z^4/24`` every sub-step h, and a stiff
+  velocity loop (a damping ratio above 1, a 50 us time constant) puts ``h lambda`` outside
+  ``|R| < 1``: the simulated drive diverges whatever the controller does;
+* the control period is too long for the position loop: P control sampled every ts (with the
+  command held in between) is unstable once the loop gain Kp kv reaches about 2/ts, and rings
+  well before.
+
+Both are checked on the plant as the core simulates it (RK4 at ``ts / ceil(ts / substep)``, the
+command held over each period), with viscous friction, the one linear effect, included.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Spectral radius of the sampled P loop at or above which it is refused (it does not decay).
+P_LOOP_UNSTABLE = 1.0
+
+#: Kp kv ts above which the sampled P loop is stable but coarse: fewer than 5 control periods
+#: per loop time constant 1/(Kp kv); warned, since a slow controller may be what is studied.
+P_LOOP_COARSE = 0.2
+
+#: A suggested value is this fraction of the limit found, so that it is not on the edge.
+MARGIN = 0.8
+
+
+def rk4_growth(z: complex) -> float:
+    """|R(z)| of classical RK4 for ``z = h lambda``: below 1 the mode decays as it should."""
+    return abs(1 + z + z * z / 2 + z ** 3 / 6 + z ** 4 / 24)
+
+
+def velocity_loop_poles(axis) -> np.ndarray:
+    """Poles of the axis's simulated velocity loop, rad/s (viscous friction included).
+
+    The position integrator's pole at 0 is left out: RK4 integrates it exactly.
+    """
+    stiffness = 1.0 + axis.kv * axis.viscous  # viscous friction feeds -viscous v into the command
+    if axis.plant_order == 1:
+        return np.array([-stiffness / axis.tau], dtype=complex)
+    return np.roots([1.0, 2.0 * axis.zeta * axis.wn, axis.wn ** 2 * stiffness]).astype(complex)
+
+
+def substeps(ts: float, substep: float) -> int:
+    """RK4 sub-steps per control period, as the core counts them."""
+    return max(1, int(math.ceil(ts / substep - 1e-9)))
+
+
+def largest_stable_substep(poles) -> float:
+    """Longest sub-step h, s, with ``|R(h lambda)| < 1`` for every pole (inf if none bounds it)."""
+    poles = [complex(p) for p in poles if abs(p) > 0]
+    if not poles:
+        return math.inf
+    if any(p.real >= 0 for p in poles):
+        return 0.0  # the plant itself does not decay: no step makes it
+    limit = math.inf
+    for p in poles:
+        # |R| grows past 1 once along the ray h lambda (the region is star-shaped about 0 for the
+        # directions a damped pole takes); bisect on the crossing.
+        lo, hi = 0.0, 4.0 / abs(p)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if rk4_growth(mid * p) < 1.0:
+                lo = mid
+            else:
+                hi = mid
+        limit = min(limit, lo)
+    return limit
+
+
+def nice_below(x: float) -> float:
+    """The largest 1-2-5 number no greater than ``x`` (e.g. 1.83e-4 -> 1e-4, 4.1e-4 -> 2e-4)."""
+    if not (x > 0) or not math.isfinite(x):
+        return x
+    e = math.floor(math.log10(x))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10.0 ** e <= x * (1 + 1e-12):
+            return m * 10.0 ** e
+    return 10.0 ** (e - 1) * 5.0
+
+
+def _plant_matrix(axis) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous plant x' = A x + b Vc with x = [p, v, v'] (second order) or [p, v]."""
+    c = axis.viscous
+    if axis.plant_order == 1:
+        a = np.array([[0.0, 1.0], [0.0, -(1.0 + axis.kv * c) / axis.tau]])
+        b = np.array([0.0, axis.kv / axis.tau])
+        return a, b
+    w2 = axis.wn ** 2
+    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -w2 * (1.0 + axis.kv * c), -2.0 * axis.zeta * axis.wn]])
+    b = np.array([0.0, 0.0, axis.kv * w2])
+    return a, b
+
+
+def sampled_p_loop_radius(axis, ts: float, substep: float) -> float:
+    """Spectral radius of the axis's P loop as simulated: RK4 over ts, command held, Vc = -Kp p."""
+    a, b = _plant_matrix(axis)
+    n = a.shape[0]
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n] = a
+    aug[:n, n] = b
+    k = substeps(ts, substep)
+    z = aug * (ts / k)
+    step = np.eye(n + 1) + z + z @ z / 2 + z @ z @ z / 6 + z @ z @ z @ z / 24
+    period = np.linalg.matrix_power(step, k)
+    phi, gamma = period[:n, :n], period[:n, n]
+    closed = phi - np.outer(gamma, np.eye(n)[0]) * axis.kp
+    with np.errstate(all="ignore"):
+        radius = float(np.max(np.abs(np.linalg.eigvals(closed))))
+    return radius if math.isfinite(radius) else math.inf
+
+
+def longest_stable_period(axis, substep: float) -> float:
+    """Longest control period, s, at which the axis's sampled P loop is stable (bisected)."""
+    lo, hi = 0.0, 4.0 / (axis.kp * axis.kv)
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if sampled_p_loop_radius(axis, mid, min(substep, mid)) < P_LOOP_UNSTABLE:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def check_machine(machine) -> tuple[list[tuple[str, str]], list[str]]:
+    """What does not make sense about ``machine``.
+
+    Returns
+    -------
+    errors : list of (field, reason)
+        Refused: the field to change (``machine.substep``, ``axes.X.kp``) and why, with a
+        value that works.
+    warnings : list of str
+        Accepted, but likely not what was meant.
+    """
+    errors: list[tuple[str, str]] = []
+    warnings: list[str] = []
+    h = machine.ts / substeps(machine.ts, machine.substep)
+    for axis in machine.axes:
+        poles = velocity_loop_poles(axis)
+        plant = (f"first-order, tau = {axis.tau:g} s" if axis.plant_order == 1
+                 else f"zeta = {axis.zeta:g}, wn = {axis.wn:g} rad/s")
+        if axis.viscous and any(p.real >= 0 for p in poles):
+            errors.append((f"axes.{axis.name}.viscous",
+                           f"{axis.viscous:g} V per mm/s makes the velocity loop unstable "
+                           f"(1 + kv viscous = {1 + axis.kv * axis.viscous:.3g} must be > 0)"))
+            continue
+        worst = max(poles, key=lambda p: rk4_growth(h * p))
+        if rk4_growth(h * worst) >= 1.0:
+            limit = largest_stable_substep(poles)
+            errors.append(("machine.substep",
+                           f"RK4 at a sub-step of {h:g} s cannot integrate axis {axis.name}'s plant ({plant}: "
+                           f"a pole at {_pole(worst)} rad/s, |h lambda| = {abs(h * worst):.3g}, outside RK4's "
+                           f"stability region); substep = {nice_below(MARGIN * limit):g} or less integrates it"))
+            continue
+        gain = axis.kp * axis.kv
+        radius = sampled_p_loop_radius(axis, machine.ts, machine.substep)
+        if radius >= P_LOOP_UNSTABLE:
+            ts_max = longest_stable_period(axis, machine.substep)
+            # A servo period over 10 ms is the odd one out; below, the gain is.
+            errors.append(("machine.ts" if machine.ts > 0.01 else f"axes.{axis.name}.kp",
+                           f"the P loop of axis {axis.name} (Kp kv = {gain:.4g} 1/s) sampled every ts = "
+                           f"{machine.ts:g} s is unstable (spectral radius {radius:.4g}): its loop time "
+                           f"constant is {1 / gain:.3g} s; ts must be below {ts_max:.3g} s, well below for a "
+                           f"smooth loop (ts <= {nice_below(P_LOOP_COARSE / gain):g} s), or Kp below "
+                           f"{axis.kp * ts_max / machine.ts:.3g} V/mm"))
+        elif gain * machine.ts > P_LOOP_COARSE:
+            warnings.append(f"machine {machine.name!r}: axis {axis.name}'s P loop (Kp kv = {gain:.4g} 1/s) is "
+                            f"sampled coarsely: ts = {machine.ts:g} s is {gain * machine.ts:.2g} of its time "
+                            f"constant; it rings (ts <= {nice_below(P_LOOP_COARSE / gain):g} s samples it smoothly)")
+    return errors, warnings
+
+
+def _pole(p: complex) -> str:
+    if abs(p.imag) < 1e-9 * abs(p):
+        return f"{p.real:.5g}"
+    return f"{p.real:.5g} ± {abs(p.imag):.5g}j"
