@@ -189,6 +189,30 @@ def check_outputs(outputs: Mapping[str, str | None], inputs: Iterable[str | os.P
             raise OutputError(exc.reason, path=value, option=option) from None
 
 
+#: Figure formats by file extension.
+FIGURE_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+
+
+def figure_format(path) -> str:
+    """The format a figure file's name asks for: ``png``, ``svg`` or ``pdf``.
+
+    A name without an extension that is written through (``/dev/null``, ``/dev/stdout``) gets
+    PNG.
+
+    Raises
+    ------
+    ValueError
+        Any other extension, or none on a regular file.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix in FIGURE_FORMATS:
+        return FIGURE_FORMATS[suffix]
+    if not suffix and writes_in_place(path):
+        return "png"
+    raise ValueError(f"a figure is written as {', '.join(FIGURE_FORMATS)} by its extension; "
+                     f"{('got ' + repr(suffix)) if suffix else 'the name has none'}")
+
+
 def write_json(path, data) -> None:
     """Write JSON (indented, NaN written as null); see :func:`write_atomic`."""
 

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .output import write_atomic
+from .output import figure_format, write_atomic
 from .recording import controller_color, controller_names, sample_program_path
 
 #: Most actual-path samples drawn per controller (evenly spaced; each is an exact sample).
@@ -160,12 +160,13 @@ def _peak_envelope(t: np.ndarray, y: np.ndarray, max_points: int):
 
 def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None, *,
               magnification: float | None = None, title: str | None = None, dpi: int = 120) -> dict:
-    """Write a PNG: programmed and magnified actual paths per run, and contour error over time.
+    """Write a figure: programmed and magnified actual paths per run, and contour error over time.
 
     Parameters
     ----------
     path : str or Path
-        The PNG file (written atomically).
+        The figure file (written atomically): PNG, SVG or PDF by its extension
+        (:func:`contourlab.output.figure_format`; ValueError for another).
     planned : PlannedPath
         The program the runs share.
     runs : sequence of Run
@@ -189,6 +190,7 @@ def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None,
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    fmt = figure_format(path)  # PNG, SVG or PDF by the name's extension: refused before drawing
     runs = list(runs)
     if not runs:
         raise ValueError("plot_runs needs at least one run")
@@ -271,7 +273,7 @@ def plot_runs(path, planned, runs: Sequence, names: Sequence[str] | None = None,
     ax.legend(fontsize=8, loc="best", ncols=min(n, 6))
 
     def write(tmp):
-        fig.savefig(tmp, format="png", dpi=dpi)
+        fig.savefig(tmp, format=fmt, dpi=dpi)
 
     write_atomic(path, write)
     return {"magnification": mags, "plane": plane}

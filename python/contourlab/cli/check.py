@@ -15,9 +15,8 @@ import numpy as np
 
 from ..gcode import parse_file
 from ..machine import Machine
-from ..output import write_json
 from ..program import ARC_CCW, ARC_CW, LINE, RAPID, Program
-from .common import add_machine_options, parse_start
+from .common import add_machine_options
 from .program_options import add_program_options, program_kwargs
 
 _STEP = math.pi / 8  # largest angle between two samples of an arc, rad
@@ -46,15 +45,22 @@ def register(sub) -> None:
 
 def main(args) -> int:
     from ..planner import plan  # imported here so that `check --help` works without it
+    from .pipeline import CommandOutputs, machine_file, start_position
 
+    kwargs = program_kwargs(args)
+    outputs = CommandOutputs({"--json": args.json})
+    inputs = [args.program, machine_file(args.machine), kwargs.get("tool_table")]
+    outputs.check(inputs)
     machine = Machine.load(args.machine)
-    program = parse_file(args.program, start=parse_start(getattr(args, "start", None)), **program_kwargs(args))
+    program = parse_file(args.program, start=start_position(args), **kwargs)
+    outputs.check(inputs + list(program.source_files))
     planned = plan(program, machine)
     summary = summarize(program, planned.path, planned.cycle_time_s, planned.warnings)
     summary = {"program": str(args.program), "machine": machine.name, **summary}
     print_summary(summary, sys.stdout)
-    if args.json:
-        write_json(args.json, summary)
+    if not summary["feed_length_mm"]:
+        print("note: the program has no feed moves (G1, G2, G3)", file=sys.stdout)
+    outputs.write_json(summary)
     return 0
 
 

@@ -7,8 +7,8 @@ import sys
 
 from ..controllers import CONTROLLERS, ESTIMATORS
 from ..errors import OptionError
-from .common import add_machine_options, add_tuning_options, controller_spec
-from .pipeline import add_output_options, load_and_plan, print_summary, simulate_runs, write_run_outputs
+from .common import add_machine_options, add_tuning_options, check_tuning_applies, controller_spec
+from .pipeline import CommandOutputs, add_output_options, load_and_plan, print_summary, simulate_runs
 
 
 def register(sub) -> None:
@@ -66,8 +66,10 @@ def parse_controllers(text: str, args) -> list:
 
 def main(args) -> int:
     specs = parse_controllers(args.controllers, args)  # before planning: a typo fails at once
-    planned = load_and_plan(args)
-    runs = simulate_runs(args, planned, specs)
-    print_summary(planned, runs, sys.stdout)
-    write_run_outputs(args, planned, runs, json_list=True)
+    check_tuning_applies([s.name for s in specs], args)
+    with CommandOutputs.from_args(args) as outputs:
+        planned = load_and_plan(args, outputs)
+        runs = simulate_runs(outputs, planned, specs, force=bool(args.force))
+        print_summary(planned, runs, sys.stdout)
+        outputs.write_runs(planned, runs, json_list=True)
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 
 def register(sub) -> None:
@@ -24,19 +25,30 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
-    from ..output import write_json
+    from ..errors import OutputError
     from ..paper import paper_table, realistic_table, run_paper, sweep_table, write_figures
+    from .pipeline import CommandOutputs
 
-    result = run_paper()
-    print(paper_table(result))
-    print()
-    print(realistic_table(result))
-    print()
-    print(sweep_table(result))
-    figures = write_figures(result, args.out)
-    print()
-    print(f"figures: {', '.join(str(f) for f in figures)}")
-    if args.json:
-        write_json(args.json, [r.to_dict() for r in result.runs])
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise OutputError("is not a directory", path=args.out, option="--out")
+    with CommandOutputs({"--json": args.json}) as outputs:
+        outputs.check()  # before minutes of simulation
+        result = run_paper()
+        print(paper_table(result))
+        print()
+        print(realistic_table(result))
+        print()
+        print(sweep_table(result))
+        try:
+            figures = write_figures(result, args.out)
+        except OutputError as exc:
+            raise OutputError(exc.reason, path=exc.path, option="--out", exit_code=exc.exit_code) from None
+        except OSError as exc:  # the folder cannot be created
+            raise OutputError(f"cannot create the folder: {exc.strerror or exc}", path=args.out, option="--out",
+                              exit_code=1) from None
+        print()
+        print(f"figures: {', '.join(str(f) for f in figures)}")
+        outputs.write_json([r.to_dict() for r in result.runs])
     sys.stdout.flush()
     return 0

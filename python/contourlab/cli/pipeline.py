@@ -1,38 +1,46 @@
 """The steps every simulating command takes: load, plan, simulate with progress, report, write.
 
+What a command writes is one explicit object, :class:`CommandOutputs`, made from its options
+and used in a ``with`` block::
+
+    with CommandOutputs.from_args(args) as outputs:       # the files, checked as given
+        planned = load_and_plan(args, outputs)            # refuses an output that is an input
+        runs = simulate_runs(outputs, planned, specs)     # streams --rrd
+        print_summary(planned, runs, sys.stdout)
+        outputs.write_runs(planned, runs)                 # --json, --npz, --plot
+
 Outputs and interruption
 ------------------------
-``--rrd`` is streamed while the runs simulate (one recording for the whole command), so a run
-that is interrupted (Ctrl-C) or diverges leaves a readable ``.rrd`` with what was simulated.
-``--json``, ``--npz`` and ``--plot`` are written only after every run succeeded, each
-atomically (temp file and rename): they are complete or absent, never half-written.
-
-Two ways to use this module:
-
-* explicitly: ``runs = simulate_runs(args, planned, specs)`` (``compare``; the recommended
-  form for every command), then :func:`print_summary` and :func:`write_run_outputs`;
-* step by step, as ``run`` does: :func:`load_and_plan` remembers the command's options for
-  the plan it returns, :func:`simulate_with_progress` then streams into the command's
-  ``--rrd`` by itself, and :func:`write_run_outputs` closes it before writing the rest.
+Before anything is simulated, every output is checked: it can be created, it is not one of the
+inputs (the program, the machine file, the tool table, a subroutine), and no two options name
+the same file. ``--rrd`` is streamed while the runs simulate (one recording for the whole
+command), so a run that is interrupted or diverges leaves a readable ``.rrd`` with what was
+simulated. ``--json``, ``--npz`` and ``--plot`` are written only after every run succeeded,
+each atomically (:mod:`contourlab.output`): complete or absent, never half-written. Inside the
+``with`` block SIGTERM and SIGHUP act as Ctrl-C (SIGINT), so ``timeout`` or a closed terminal
+leave the same complete-or-absent files.
 """
 
 from __future__ import annotations
 
 import argparse
-import atexit
-import os
-import weakref
+import importlib.util
+import signal
+import threading
 from pathlib import Path
 
-from ..errors import OptionError
+from ..errors import OptionError, OutputError
 from ..machine import Machine
 from ..metrics import Metrics
-from ..output import write_json, write_npz
+from ..output import check_outputs, figure_format, write_json, write_npz
 from ..progress import ProgressBar
-from ..report import metrics_table
+from ..report import metrics_table, no_feed_moves_note
 from .common import parse_start
 
 _OUTPUT_OPTIONS = ("rrd", "json", "npz", "plot")
+
+#: Signals that end a command the way Ctrl-C does (outputs complete or absent).
+_TERMINATING = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 
 def add_output_options(parser: argparse.ArgumentParser) -> None:
@@ -42,55 +50,116 @@ def add_output_options(parser: argparse.ArgumentParser) -> None:
                    "open it with `rerun FILE`)")
     g.add_argument("--json", metavar="FILE", help="save the metrics as JSON")
     g.add_argument("--npz", metavar="FILE", help="save arrays t, reference, position, command, contour_error")
-    g.add_argument("--plot", metavar="FILE.png", help="save a PNG: programmed and actual paths (error "
-                   "magnified, factor stated) and contour error over time")
+    g.add_argument("--plot", metavar="FILE.png|.svg|.pdf", help="save a figure (format by extension): programmed "
+                   "and actual paths (error magnified, factor stated) and contour error over time")
 
 
-def check_output_paths(args) -> None:
-    """Fail before simulating if an output file cannot be created (missing directory).
+def check_output_paths(args, inputs=()) -> None:
+    """Fail before any work if an output of ``args`` cannot or must not be written.
 
     Raises
     ------
-    OptionError
+    OutputError
+        A directory, a missing or read-only directory, an input, or a file named twice.
     """
-    for opt in _OUTPUT_OPTIONS:
-        value = getattr(args, opt, None)
-        if not value:
-            continue
-        p = Path(value)
-        parent = p.parent if str(p.parent) else Path(".")
-        if p.is_dir():
-            raise OptionError(f"--{opt} {value}: is a directory")
-        if not parent.is_dir():
-            raise OptionError(f"--{opt} {value}: directory {str(parent)!r} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise OptionError(f"--{opt} {value}: directory {str(parent)!r} is not writable")
+    CommandOutputs.from_args(args).check(inputs)
 
 
-class _CommandOutputs:
-    """What one command writes, tied to the plan it simulates: options and the open recording."""
+def start_position(args) -> tuple[float, float, float]:
+    """--start as X, Y, Z in mm, within the G-code front end's coordinate range."""
+    from ..arguments import check_start
 
-    def __init__(self, args, planned):
-        self.args = args
-        self._planned = weakref.ref(planned)
+    start = parse_start(getattr(args, "start", None))
+    try:
+        return check_start(start, "--start")
+    except ValueError:
+        raise OptionError(f"--start {args.start}: beyond the coordinate range (±1e9 mm)") from None
+
+
+def machine_file(name: str) -> str | None:
+    """The file ``--machine`` reads, or None for a preset (as :meth:`Machine.load` decides)."""
+    return name if name.endswith(".toml") or Path(name).is_file() else None
+
+
+class CommandOutputs:
+    """The files one command writes and its open recording.
+
+    Parameters
+    ----------
+    files : dict of str to str or None
+        Each output by its flag (``{"--json": "m.json", "--rrd": None}``); None: not written.
+
+    Use it in a ``with`` block: the recording is closed however the block ends (complete with
+    what was simulated), and SIGTERM/SIGHUP are Ctrl-C while it runs.
+    """
+
+    def __init__(self, files: dict[str, str | None]):
+        self.files = {flag: str(value) for flag, value in files.items() if value}
         self.recording = None
+        self._saved_handlers: dict = {}
 
-    @property
-    def planned(self):
-        return self._planned()
+    @classmethod
+    def from_args(cls, args, options=_OUTPUT_OPTIONS) -> "CommandOutputs":
+        """The outputs a command's options name (``--rrd``, ``--json``, ``--npz``, ``--plot``)."""
+        return cls({f"--{opt}": getattr(args, opt, None) for opt in options})
 
-    def open_recording(self, specs):
+    def __getitem__(self, flag: str) -> str | None:
+        return self.files.get(flag)
+
+    def check(self, inputs=()) -> None:
+        """Refuse, before any work, an output that is an input, is named twice or cannot be written.
+
+        Raises
+        ------
+        OutputError
+        """
+        check_outputs(self.files, inputs)
+        plot = self.files.get("--plot")
+        if plot:
+            try:
+                figure_format(plot)
+            except ValueError as exc:
+                raise OutputError(str(exc), path=plot, option="--plot") from None
+            if importlib.util.find_spec("matplotlib") is None:
+                raise OutputError("plots need matplotlib, which is not installed (pip install matplotlib)",
+                                  path=plot, option="--plot")
+
+    # -- the with block ----------------------------------------------------------------------
+
+    def __enter__(self) -> "CommandOutputs":
+        if threading.current_thread() is threading.main_thread():
+            for sig in _TERMINATING:
+                try:
+                    self._saved_handlers[sig] = signal.signal(sig, _as_interrupt)
+                except (OSError, ValueError):
+                    pass
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        try:
+            if kind is None:
+                self.close_recording()
+            else:
+                self._close_quietly()
+        finally:
+            for sig, handler in self._saved_handlers.items():
+                signal.signal(sig, handler)
+            self._saved_handlers.clear()
+
+    # -- the recording -----------------------------------------------------------------------
+
+    def open_recording(self, planned, specs):
         """The command's recording (opened on first use, declaring ``specs``), or None."""
-        rrd = getattr(self.args, "rrd", None)
+        rrd = self.files.get("--rrd")
         if not rrd:
             return None
         if self.recording is None:
             from ..recording import Recording
 
             try:
-                self.recording = Recording(rrd, self.planned, list(specs))
-            except RuntimeError as exc:  # rerun's file sink: cannot create the file
-                raise OptionError(f"--rrd {rrd}: {exc}") from None
+                self.recording = Recording(rrd, planned, list(specs))
+            except (RuntimeError, OSError) as exc:  # rerun's file sink: cannot create the file
+                raise OutputError(str(exc), path=rrd, option="--rrd") from None
         else:
             for spec in specs:
                 try:
@@ -100,57 +169,117 @@ class _CommandOutputs:
         return self.recording
 
     def close_recording(self) -> None:
+        """Finish the ``.rrd`` (flushed, footer written)."""
         rec, self.recording = self.recording, None
         if rec is not None:
             rec.close()
 
+    def _close_quietly(self) -> None:
+        # Closing after a failure must not replace the failure (e.g. KeyboardInterrupt) with its own.
+        try:
+            self.close_recording()
+        except Exception:  # noqa: BLE001
+            pass
 
-# Plans made by load_and_plan -> their command's outputs. Keyed by id() (PlannedPath is an
-# unhashable dataclass); each entry holds a weak reference and is dropped with its plan.
-_COMMANDS: dict[int, _CommandOutputs] = {}
+    # -- the result files --------------------------------------------------------------------
+
+    def write_json(self, data) -> None:
+        """--json, atomically, if given."""
+        self._write("--json", write_json, data)
+
+    def write_npz(self, **arrays) -> None:
+        """--npz, atomically, if given."""
+        if self.files.get("--npz"):
+            self._write("--npz", lambda path, _: write_npz(path, **arrays), None)
+
+    def write_plot(self, planned, runs) -> None:
+        """--plot, atomically, if given (PNG, SVG or PDF by its extension)."""
+        if self.files.get("--plot"):
+            from ..plots import plot_runs
+
+            self._write("--plot", lambda path, _: plot_runs(path, planned, runs), None)
+
+    def write_runs(self, planned, runs, *, json_list: bool | None = None) -> None:
+        """Close the recording, then write --json, --npz and --plot of finished runs.
+
+        Parameters
+        ----------
+        planned : PlannedPath
+        runs : list of Run
+            All succeeded.
+        json_list : bool, optional
+            --json as a list of metric objects even for one run (``compare``); by default one
+            run writes one object and several write a list.
+
+        Notes
+        -----
+        --npz of one run holds ``t``, ``reference``, ``position``, ``velocity``, ``command``,
+        ``contour_error`` and ``axes``; of several runs, ``t``, ``reference``, ``axes``,
+        ``controllers`` and per run ``position_<c>``, ``velocity_<c>``, ``command_<c>``,
+        ``contour_error_<c>`` (``<c>`` the recording's entity name).
+        """
+        from ..recording import controller_names
+
+        self.close_recording()
+        data = [r.metrics.to_dict() for r in runs]
+        single = len(data) == 1 if json_list is None else not json_list
+        self.write_json(data[0] if single else data)
+        if len(runs) == 1:
+            r = runs[0]
+            self.write_npz(t=r.t, reference=r.reference, position=r.position, velocity=r.velocity,
+                           command=r.command, contour_error=r.contour_error, axes=list(r.axis_names))
+        else:
+            names = controller_names([r.spec for r in runs])
+            arrays = {"t": runs[0].t, "reference": runs[0].reference, "axes": list(runs[0].axis_names),
+                      "controllers": names}
+            for name, r in zip(names, runs):
+                arrays[f"position_{name}"] = r.position
+                arrays[f"velocity_{name}"] = r.velocity
+                arrays[f"command_{name}"] = r.command
+                arrays[f"contour_error_{name}"] = r.contour_error
+            self.write_npz(**arrays)
+        self.write_plot(planned, runs)
+
+    def _write(self, flag, write, data) -> None:
+        path = self.files.get(flag)
+        if not path:
+            return
+        try:
+            write(path, data)
+        except OutputError as exc:
+            raise OutputError(exc.reason, path=path, option=flag, exit_code=exc.exit_code) from None
 
 
-@atexit.register
-def _close_open_recordings() -> None:
-    # A command that returned without write_run_outputs (an unexpected error after its runs)
-    # must still leave a complete file: rerun's own exit flush does not wait for the writer.
-    for command in list(_COMMANDS.values()):
-        _close_quietly(command)
+def _as_interrupt(signum, frame) -> None:
+    """SIGTERM/SIGHUP handler: whatever Ctrl-C does now (the recording may be holding it until
+    a chunk is logged), else KeyboardInterrupt."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler):
+        handler(signum, frame)
+    else:
+        raise KeyboardInterrupt
 
 
-def _outputs_for(planned) -> _CommandOutputs | None:
-    out = _COMMANDS.get(id(planned))
-    if out is not None and out.planned is not planned:  # id reused by another object
-        del _COMMANDS[id(planned)]
-        return None
-    return out
-
-
-def _register(args, planned) -> _CommandOutputs:
-    out = _CommandOutputs(args, planned)
-    key = id(planned)
-    _COMMANDS[key] = out
-    weakref.finalize(planned, _COMMANDS.pop, key, None)
-    return out
-
-
-def load_and_plan(args):
+def load_and_plan(args, outputs: CommandOutputs | None = None):
     """Machine, program and plan from --machine, --start and PROGRAM.
 
-    Also checks that the output files can be created (before a long simulation, not after)
-    and remembers the command's output options for the plan returned.
+    With ``outputs``, first checks that they can be created and are none of the inputs (before a
+    long simulation, not after); the program's subroutine files are checked once it is read.
     """
     from ..gcode import parse_file  # imported here: the front end is only needed by commands that read programs
     from ..planner import plan
-
-    check_output_paths(args)
-    machine = Machine.load(args.machine)
     from .program_options import program_kwargs
 
-    program = parse_file(args.program, start=parse_start(getattr(args, "start", None)), **program_kwargs(args))
-    planned = plan(program, machine)
-    _register(args, planned)
-    return planned
+    kwargs = program_kwargs(args)
+    inputs = [args.program, machine_file(args.machine), kwargs.get("tool_table")]
+    if outputs is not None:
+        outputs.check(inputs)
+    start = start_position(args)
+    machine = Machine.load(args.machine)
+    program = parse_file(args.program, start=start, **kwargs)
+    if outputs is not None and program.source_files:  # subroutine files read
+        outputs.check(inputs + list(program.source_files))
+    return plan(program, machine)
 
 
 def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None, force: bool = False):
@@ -163,27 +292,16 @@ def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None, 
     keep : bool
         Keep the per-step arrays (needed for --npz, --plot).
     recording : contourlab.recording.Recording, optional
-        Stream the run into it. By default, the ``--rrd`` of the command whose
-        :func:`load_and_plan` made ``planned`` (if any).
+        Stream the run into it.
     force : bool
         Simulate an unstable rhc tuning anyway (``--force``).
 
     Returns
     -------
     Run
-
-    Notes
-    -----
-    If the run fails (divergence, Ctrl-C), the command's own recording is closed here, so the
-    file is complete with every step simulated; the exception propagates.
     """
     from ..simulation import simulate
 
-    command = None
-    if recording is None:
-        command = _outputs_for(planned)
-        if command is not None:
-            recording = command.open_recording([spec])
     on_chunk = recording.chunk_logger(spec) if recording is not None else None
     bar = ProgressBar(f"{spec.label:>14}")
     try:
@@ -191,112 +309,45 @@ def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None, 
         if recording is not None:
             recording.log_metrics(spec, run.metrics)
         return run
-    except BaseException:
-        if command is not None:
-            _close_quietly(command)
-        raise
     finally:
         bar.close()
 
 
-def _close_quietly(command: _CommandOutputs) -> None:
-    # Closing after a failure must not replace the failure (e.g. KeyboardInterrupt) with its own.
-    try:
-        command.close_recording()
-    except Exception:  # noqa: BLE001
-        pass
-
-
-def simulate_runs(args, planned, specs, keep: bool = True) -> list:
-    """Simulate several controllers on one plan into one recording (``--rrd``).
+def simulate_runs(outputs: CommandOutputs, planned, specs, keep: bool = True, force: bool = False) -> list:
+    """Simulate several controllers on one plan into the command's one recording (``--rrd``).
 
     Parameters
     ----------
-    args : argparse.Namespace
-        The command's options (``rrd`` is used here; the rest by :func:`write_run_outputs`).
+    outputs : CommandOutputs
+        The command's outputs; its recording is opened here and closed by its ``with`` block
+        or :meth:`CommandOutputs.write_runs`.
     planned : PlannedPath
     specs : sequence of ControllerSpec
         The runs, in order; all are declared to the recording up front so that entity names
         (``rhc-foot`` / ``rhc-reference`` when both estimators run) and the blueprint are final.
     keep : bool
         Keep per-step arrays.
+    force : bool
+        Simulate unstable rhc tunings anyway (``--force``).
 
     Returns
     -------
     list of Run
-        The recording is complete (closed) when this returns or raises.
     """
-    command = _outputs_for(planned) or _register(args, planned)
     specs = list(specs)
-    runs = []
-    try:
-        recording = command.open_recording(specs)
-        for spec in specs:
-            runs.append(simulate_with_progress(planned, spec, keep=keep, recording=recording,
-                                               force=bool(getattr(args, "force", False))))
-    except BaseException:
-        _close_quietly(command)
-        raise
-    command.close_recording()
-    return runs
+    recording = outputs.open_recording(planned, specs)
+    return [simulate_with_progress(planned, spec, keep=keep, recording=recording, force=force) for spec in specs]
 
 
 def print_summary(planned, runs, stream) -> None:
-    """Program, machine and the metrics table."""
+    """Program, machine, warnings and the metrics table."""
     m0: Metrics = runs[0].metrics
     print(f"program  {m0.program}  ({len(planned.program)} blocks, {m0.sim_time_s:.3f} s at Ts = {m0.ts_s * 1e3:g} ms)",
           file=stream)
     print(f"machine  {m0.machine}  (axes {planned.machine.axis_names})", file=stream)
     for w in planned.warnings:
         print(f"warning: {w}", file=stream)
-    print(metrics_table([r.metrics for r in runs]), file=stream)
-
-
-def write_run_outputs(args, planned, runs, *, json_list: bool | None = None) -> None:
-    """Close the command's recording, then write --json, --npz and --plot (each atomically).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-    planned : PlannedPath
-    runs : list of Run
-        All succeeded (call this only after every run finished).
-    json_list : bool, optional
-        --json as a list of metric objects even for one run (``compare``); by default one
-        run writes one object and several write a list.
-
-    Notes
-    -----
-    --npz of one run holds ``t``, ``reference``, ``position``, ``velocity``, ``command``,
-    ``contour_error`` and ``axes``; of several runs, ``t``, ``reference``, ``axes``,
-    ``controllers`` and per run ``position_<c>``, ``velocity_<c>``, ``command_<c>``,
-    ``contour_error_<c>`` (``<c>`` the recording's entity name).
-    """
-    from ..recording import controller_names
-
-    command = _outputs_for(planned)
-    if command is not None:
-        command.close_recording()
-    if getattr(args, "json", None):
-        data = [r.metrics.to_dict() for r in runs]
-        single = len(data) == 1 if json_list is None else not json_list
-        write_json(args.json, data[0] if single else data)
-    if getattr(args, "npz", None):
-        if len(runs) == 1:
-            r = runs[0]
-            write_npz(args.npz, t=r.t, reference=r.reference, position=r.position, velocity=r.velocity,
-                      command=r.command, contour_error=r.contour_error, axes=list(r.axis_names))
-        else:
-            names = controller_names([r.spec for r in runs])
-            arrays = {"t": runs[0].t, "reference": runs[0].reference, "axes": list(runs[0].axis_names),
-                      "controllers": names}
-            for name, r in zip(names, runs):
-                arrays[f"position_{name}"] = r.position
-                arrays[f"velocity_{name}"] = r.velocity
-                arrays[f"command_{name}"] = r.command
-                arrays[f"contour_error_{name}"] = r.contour_error
-            write_npz(args.npz, **arrays)
-    if getattr(args, "plot", None):
-        from ..plots import plot_runs
-
-        plot_runs(args.plot, planned, runs)
+    note = no_feed_moves_note(runs[0].feed_move)
+    if note:
+        print(f"note: {note}", file=stream)
+    print(metrics_table([r.metrics for r in runs], feed_moves=bool(runs[0].feed_move.any())), file=stream)

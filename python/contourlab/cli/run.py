@@ -5,8 +5,8 @@ from __future__ import annotations
 import sys
 
 from ..controllers import CONTROLLERS
-from .common import add_machine_options, add_tuning_options, controller_spec
-from .pipeline import load_and_plan, print_summary, simulate_with_progress, write_run_outputs, add_output_options
+from .common import add_machine_options, add_tuning_options, check_tuning_applies, controller_spec
+from .pipeline import CommandOutputs, add_output_options, load_and_plan, print_summary, simulate_runs
 
 
 def register(sub) -> None:
@@ -26,12 +26,14 @@ def register(sub) -> None:
 
 
 def main(args) -> int:
-    planned = load_and_plan(args)
+    check_tuning_applies([args.controller], args)  # before planning: a misplaced flag fails at once
     spec = controller_spec(args.controller, args)
     # Per-step arrays are kept only when an output needs them: a program of millions of
     # blocks would otherwise hold hundreds of MB of them.
     keep = bool(getattr(args, "npz", None) or getattr(args, "plot", None))
-    run = simulate_with_progress(planned, spec, keep=keep, force=args.force)
-    print_summary(planned, [run], sys.stdout)
-    write_run_outputs(args, planned, [run])
+    with CommandOutputs.from_args(args) as outputs:
+        planned = load_and_plan(args, outputs)
+        runs = simulate_runs(outputs, planned, [spec], keep=keep, force=args.force)
+        print_summary(planned, runs, sys.stdout)
+        outputs.write_runs(planned, runs)
     return 0
