@@ -46,3 +46,93 @@ def test_bad_file_names_field(tmp_path, text, needle):
 def test_unknown_preset():
     with pytest.raises(MachineError, match="unknown machine 'nope'.*paper-xy"):
         Machine.load("nope")
+
+
+# -- physical sense ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        # "XY" passed as a substring of "XYZABC"; check accepted it and run raised a CoreError.
+        ("[axes.XY]\n", "axes.XY: axis name must be one letter"),
+        ('[axes.""]\n', "axis name must be one letter of XYZABC, got ''"),
+        # No position loop: 50 mm of contour error and no word.
+        ("[axes.X]\nkp = 0\n", "axes.X.kp: must be a positive finite gain"),
+        ("[axes.X]\nkp = 'inf'\n", "axes.X.kp"),
+        ("[axes.X]\nplant_order = true\n", "axes.X.plant_order"),
+        ("[axes.X]\nviscous = -1.0\n", "axes.X.viscous"),
+    ],
+)
+def test_meaningless_fields_are_refused_naming_the_field(tmp_path, text, needle):
+    p = write(tmp_path, text)
+    with pytest.raises(MachineError) as info:
+        Machine.load(str(p))
+    assert needle in str(info.value) and str(p) in str(info.value)
+
+
+def test_a_control_period_the_p_loop_cannot_run_at_is_refused(tmp_path):
+    # ts = 10 s: p reported a contour max of 0 (one sample) with 50 mm of tracking error.
+    p = write(tmp_path, "[machine]\nts = 10.0\n[axes.X]\n[axes.Y]\n")
+    with pytest.raises(MachineError) as info:
+        Machine.load(str(p))
+    msg = str(info.value)
+    assert "machine.ts" in msg and "unstable" in msg and "ts must be below 0.05" in msg
+
+
+def test_a_gain_the_sampled_p_loop_cannot_take_is_refused_with_a_gain_that_works(tmp_path):
+    p = write(tmp_path, "[axes.X]\nkp = 50.0\n")
+    with pytest.raises(MachineError, match=r"axes\.X\.kp: .*unstable.*Kp below 4\d(\.\d)? V/mm"):
+        Machine.load(str(p))
+
+
+def test_a_coarsely_sampled_p_loop_is_warned_not_refused(tmp_path):
+    from contourlab.gcode import parse_gcode
+    from contourlab.planner import plan
+
+    m = Machine.load(str(write(tmp_path, "[machine]\nts = 0.008\nsubstep = 0.0002\n[axes.X]\n[axes.Y]\n")))
+    assert len(m.warnings) == 2 and "sampled coarsely" in m.warnings[0]
+    planned = plan(parse_gcode("G1 X10 F600\n"), m)
+    assert m.warnings[0] in planned.warnings  # so run and check print it
+
+
+def test_every_preset_makes_physical_sense_without_warnings():
+    for name in Machine.preset_names():
+        assert Machine.preset(name).warnings == [], name
+
+
+@pytest.mark.parametrize("axis", ["zeta = 1.4", "plant_order = 1\ntau = 50e-6"])
+def test_a_plant_the_rk4_substep_cannot_integrate_is_refused_with_a_substep_that_works(tmp_path, axis):
+    """Issue 13: these stiff but valid drives 'diverged' under plain P with the advice to raise --r."""
+    import re
+
+    from contourlab.gcode import parse_gcode
+    from contourlab.planner import plan
+    from contourlab.simulation import simulate
+
+    p = write(tmp_path, f"[axes.X]\n{axis}\n")
+    with pytest.raises(MachineError) as info:
+        Machine.load(str(p))
+    msg = str(info.value)
+    assert "machine.substep" in msg and "RK4" in msg and "axis X" in msg
+    substep = float(re.search(r"substep = ([0-9.e-]+) or less", msg).group(1))
+    # The suggested sub-step loads and simulates: P control follows the line.
+    m = Machine.load(str(write(tmp_path, f"[machine]\nsubstep = {substep}\n[axes.X]\n{axis}\n")))
+    run = simulate(plan(parse_gcode("G1 X10 F600\n"), m))
+    assert run.metrics.tracking_error_max_mm < 1.0
+
+
+def test_rk4_region_edges():
+    from contourlab.machine_checks import largest_stable_substep, rk4_growth
+
+    assert rk4_growth(-2.78) < 1 < rk4_growth(-2.79)  # the real-axis edge, 2.785
+    assert abs(largest_stable_substep([-1000.0]) - 2.785e-3) < 1e-6
+    assert largest_stable_substep([]) == float("inf")
+
+
+def test_axis_fields_are_checked_when_built_from_python():
+    from contourlab.machine import Axis
+
+    with pytest.raises(MachineError, match=r"axes\.X\.kp: expected a number \(V/mm\), got '0.5'"):
+        Axis("X", kp="0.5")
+    with pytest.raises(MachineError, match="axes.XY: axis name"):
+        Axis("XY")

@@ -1,0 +1,272 @@
+"""Result files: nothing lost, nothing half-written, nothing replaced that must not be.
+
+An output that is an input or is named twice is refused before simulating; devices, FIFOs and
+``/dev/stdout`` are written through; symlinks keep pointing where they point; regular files are
+still replaced atomically; SIGTERM and SIGHUP leave what Ctrl-C leaves.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import stat
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from contourlab.cli import main
+from contourlab.errors import OutputError
+from contourlab.output import check_outputs, figure_format, write_atomic, write_json, write_npz
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = "G21 G90 G17\nG0 X0 Y0\nG1 X20 Y0 F6000\nM2\n"
+
+
+@pytest.fixture
+def program(tmp_path):
+    p = tmp_path / "victim.nc"
+    p.write_text(SHORT)
+    return p
+
+
+def cli(capsys, *argv):
+    """Run the CLI in-process: (exit code, stdout, stderr); a traceback fails the test."""
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return code, out, err
+
+
+# -- refused before simulating -------------------------------------------------------------------
+
+@pytest.mark.parametrize("flag", ["--npz", "--json", "--rrd", "--plot"])
+def test_an_output_that_is_the_program_is_refused_and_the_program_kept(capsys, program, flag):
+    before = program.read_bytes()
+    name = program.with_suffix(".png") if flag == "--plot" else program
+    if flag == "--plot":
+        name.write_text(SHORT)
+    else:
+        name = program
+    code, out, err = cli(capsys, "run", name, "--controller", "p", flag, name)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and f"{flag} {name}: that is the input file" in err
+    assert program.read_bytes() == before
+
+
+def test_an_output_that_is_the_machine_file_is_refused(capsys, program, tmp_path):
+    machine = tmp_path / "machine.toml"
+    machine.write_text("[axes.X]\n[axes.Y]\n")
+    code, _, err = cli(capsys, "run", program, "--machine", machine, "--controller", "p", "--json", machine)
+    assert code == 2 and "--json" in err and "input file" in err
+    assert machine.read_text() == "[axes.X]\n[axes.Y]\n"
+    # Through another name of the same file (a relative path, a hard link) too.
+    os.link(machine, tmp_path / "alias.toml")
+    code, _, err = cli(capsys, "check", program, "--machine", machine, "--json", tmp_path / "alias.toml")
+    assert code == 2 and "input file" in err
+
+
+def test_an_output_that_is_the_tool_table_or_a_subroutine_is_refused(capsys, tmp_path):
+    sub = tmp_path / "square.ngc"
+    sub.write_text("o<square> sub\nG1 X10 F600\no<square> endsub\nM2\n")
+    prog = tmp_path / "main.nc"
+    prog.write_text("o<square> call\nM2\n")
+    code, _, err = cli(capsys, "check", prog, "--json", sub)
+    assert code == 2 and "input file" in err and sub.read_text().startswith("o<square> sub")
+    table = tmp_path / "tools.tbl"
+    table.write_text("T1 P1 Z10\n")
+    code, _, err = cli(capsys, "check", prog, "--tool-table", table, "--json", table)
+    assert code == 2 and "input file" in err
+
+
+@pytest.mark.parametrize("first,second", [("--json", "--npz"), ("--rrd", "--npz"), ("--json", "--plot")])
+def test_one_file_named_by_two_options_is_refused(capsys, program, tmp_path, first, second):
+    name = tmp_path / ("a.png" if second == "--plot" else "a.out")
+    code, out, err = cli(capsys, "run", program, "--controller", "p", first, name, second, name)
+    assert code == 2 and out == "" and f"{second} {name}: {first} writes the same file" in err
+    assert not name.exists()
+
+
+def test_compare_refuses_the_same_cases(capsys, program, tmp_path):
+    code, _, err = cli(capsys, "compare", program, "--controllers", "p,pff", "--npz", program)
+    assert code == 2 and "input file" in err
+    code, _, err = cli(capsys, "compare", program, "--controllers", "p", "--json", tmp_path / "x", "--rrd",
+                       tmp_path / "x")
+    assert code == 2 and "writes the same file" in err
+
+
+def test_a_place_that_cannot_hold_a_file_is_refused_before_simulating(capsys, program, tmp_path):
+    # /proc accepts the directory check but no file: it used to fail after the run, a traceback.
+    code, out, err = cli(capsys, "run", program, "--controller", "p", "--json", "/proc/x.json")
+    assert code == 2 and out == "" and err.startswith("contourlab: error: --json /proc/x.json:")
+    code, _, err = cli(capsys, "run", program, "--controller", "p", "--npz", tmp_path / "no" / "x.npz")
+    assert code == 2 and "does not exist" in err
+    code, _, err = cli(capsys, "check", program, "--json", tmp_path)
+    assert code == 2 and "is a directory" in err
+
+
+# -- written through, links kept -----------------------------------------------------------------
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="replacing a device node needs root")
+def test_devices_are_written_through_not_replaced(capsys, program):
+    code, _, err = cli(capsys, "run", program, "--controller", "p", "--json", "/dev/null", "--npz", "/dev/zero")
+    assert code == 0, err
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISCHR(os.stat("/dev/zero").st_mode)
+
+
+def test_a_full_device_is_a_one_line_error_after_the_run(capsys, program):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    code, out, err = cli(capsys, "run", program, "--controller", "p", "--npz", "/dev/full")
+    assert code == 1 and "contourlab: error: --npz /dev/full: cannot write: No space left on device" in err
+    assert "contour max" in out  # the table was printed: only the file failed
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+
+
+def test_a_fifo_receives_the_json(capsys, program, tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()))
+    reader.start()
+    code, _, err = cli(capsys, "check", program, "--json", fifo)
+    reader.join(timeout=30)
+    assert code == 0, err
+    assert json.loads(got[0])["blocks"] == 2
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+
+
+def test_dev_stdout_gets_the_json_after_the_report():
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-m", "contourlab", "check", str(ROOT / "gcode" / "paper" / "line.nc"),
+                           "--json", "/dev/stdout"], capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    report, _, data = proc.stdout.partition("{")
+    assert report.startswith("program") and json.loads("{" + data)["blocks"] > 0
+
+
+def test_a_symlink_keeps_pointing_where_it_points(capsys, program, tmp_path):
+    elsewhere = tmp_path / "results"
+    elsewhere.mkdir()
+    link = tmp_path / "link.json"
+    link.symlink_to(elsewhere / "real.json")  # dangling: the target is created
+    code, _, err = cli(capsys, "check", program, "--json", link)
+    assert code == 0, err
+    assert link.is_symlink() and os.readlink(link) == str(elsewhere / "real.json")
+    assert json.loads((elsewhere / "real.json").read_text())["blocks"] == 2
+    code, _, _ = cli(capsys, "check", program, "--json", link)  # and replaced in place again
+    assert code == 0 and link.is_symlink()
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["real.json"]  # no temporary left
+
+
+def test_regular_files_are_still_replaced_atomically(tmp_path):
+    p = tmp_path / "m.json"
+    p.write_text("old")
+    os.chmod(p, 0o640)
+    seen = []
+
+    def write(name):
+        seen.append(name)
+        assert p.read_text() == "old"  # not touched until the new one is whole
+        Path(name).write_text("new")
+
+    write_atomic(p, write)
+    assert p.read_text() == "new" and seen[0] != str(p)
+    assert stat.S_IMODE(os.stat(p).st_mode) == 0o640  # the replaced file's mode is kept
+
+    def fail(name):
+        Path(name).write_text("half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(p, fail)
+    assert p.read_text() == "new" and sorted(x.name for x in tmp_path.iterdir()) == ["m.json"]
+
+
+def test_npz_through_a_fifo(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    write_npz(fifo, t=np.arange(3.0))
+    reader.join(timeout=30)
+    out = tmp_path / "copy.npz"
+    out.write_bytes(got[0])
+    np.testing.assert_array_equal(np.load(out)["t"], [0.0, 1.0, 2.0])
+
+
+def test_check_outputs_names_the_option(tmp_path):
+    with pytest.raises(OutputError) as info:
+        check_outputs({"--a": tmp_path / "x", "--b": tmp_path / "x"})
+    assert info.value.option == "--b" and str(info.value).startswith(f"--b {tmp_path / 'x'}: --a writes")
+    check_outputs({"--a": tmp_path / "x", "--b": None})  # nothing wrong: nothing raised
+    with pytest.raises(OutputError, match="cannot write"):
+        write_json(tmp_path / "missing" / "x.json", {})
+
+
+# -- figures by extension ------------------------------------------------------------------------
+
+def test_figure_formats_by_extension(tmp_path):
+    assert [figure_format(f"a{s}") for s in (".png", ".SVG", ".pdf")] == ["png", "svg", "pdf"]
+    assert figure_format("/dev/null") == "png"
+    for bad in ("a.jpg", "a", "a.svgz"):
+        with pytest.raises(ValueError, match="by its extension"):
+            figure_format(tmp_path / bad)
+
+
+def test_plot_is_written_in_the_format_its_name_asks_for(capsys, program, tmp_path):
+    pytest.importorskip("matplotlib")
+    svg, pdf = tmp_path / "out.svg", tmp_path / "out.pdf"
+    code, _, err = cli(capsys, "run", program, "--controller", "p", "--plot", svg)
+    assert code == 0, err
+    assert b"<svg" in svg.read_bytes()[:500]
+    code, _, err = cli(capsys, "compare", program, "--controllers", "p,pff", "--plot", pdf)
+    assert code == 0, err
+    assert pdf.read_bytes().startswith(b"%PDF")
+
+
+def test_an_unknown_figure_extension_is_refused_before_simulating(capsys, program, tmp_path):
+    code, out, err = cli(capsys, "run", program, "--controller", "p", "--plot", tmp_path / "out.jpg")
+    assert code == 2 and out == "" and "--plot" in err and "'.jpg'" in err
+    assert not (tmp_path / "out.jpg").exists()
+
+
+# -- SIGTERM and SIGHUP as Ctrl-C ----------------------------------------------------------------
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_terminating_signals_leave_a_verifying_rrd_and_no_half_outputs(tmp_path, sig):
+    pytest.importorskip("rerun")
+    from test_recording import LONG_PROGRAM, read_rrd, verify
+
+    prog = tmp_path / "long.nc"
+    prog.write_text(LONG_PROGRAM)
+    rrd = tmp_path / "l.rrd"
+    env = dict(os.environ, PYTHONUNBUFFERED="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-m", "contourlab", "run", str(prog), "--controller", "p",
+                             "--rrd", str(rrd), "--json", "m.json", "--npz", "m.npz"],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    try:
+        while not (rrd.exists() and rrd.stat().st_size >= 8_000_000):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() - t0 < 60, "no recording data appeared"
+            time.sleep(0.02)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["l.rrd", "long.nc"]
+    verify(rrd)  # "Missing RRD footer" before
+    temporal, _ = read_rrd(rrd)
+    assert len(temporal["/p/contour_error"]["step"]) > 0
