@@ -69,6 +69,7 @@ def check_plan_arguments(program, machine):
     program = program_argument(program, "plan")
     machine = machine_argument(machine, "plan")
     if len(program):
+        _check_durations(program)
         ok = (np.isfinite(program.start).all(axis=1) & (np.abs(program.start) <= MAX_COORDINATE_MM).all(axis=1)
               & np.isfinite(program.end).all(axis=1) & (np.abs(program.end) <= MAX_COORDINATE_MM).all(axis=1))
         if not ok.all():
@@ -76,6 +77,30 @@ def check_plan_arguments(program, machine):
             raise PlanningError(f"a position beyond ±{MAX_COORDINATE_MM:g} mm or not finite (block {i})",
                                 file=program.filename, line=int(program.line[i]))
     return program, machine
+
+
+#: Slowest programmed feed planned, mm/s: slower is no machining, and its time overflows.
+MIN_FEED_MM_S = 1e-6
+
+#: Longest dwell or inverse-time block planned, s (about 30 years).
+MAX_BLOCK_TIME_S = 1e9
+
+
+def _check_durations(program) -> None:
+    """Feeds and times a planned time can hold: PlanningError at the first block beyond them."""
+    from .errors import PlanningError
+    from .program import ARC_CCW, ARC_CW, LINE
+
+    feed_move = np.isin(program.motion, (LINE, ARC_CW, ARC_CCW))
+    with np.errstate(invalid="ignore"):
+        slow = feed_move & (program.feed > 0) & (program.feed < MIN_FEED_MM_S)
+        long = (program.dwell > MAX_BLOCK_TIME_S) | (program.block_time > MAX_BLOCK_TIME_S)
+    for bad, what in ((slow, f"a feed rate below {MIN_FEED_MM_S * 60:g} mm/min"),
+                      (long, f"a dwell or inverse-time block longer than {MAX_BLOCK_TIME_S:g} s")):
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise PlanningError(f"{what}: nothing a machine can be planned for", file=program.filename,
+                                line=int(program.line[i]))
 
 
 def check_simulate_arguments(planned, spec):

@@ -435,6 +435,16 @@ def _validate_machine(m: Machine, where: str) -> None:
     if m.end_tolerance is not None and (not _is_number(m.end_tolerance) or not (m.end_tolerance > 0)
                                         or not math.isfinite(m.end_tolerance)):
         bad("machine.end_tolerance", f"must be a positive finite number of mm, got {m.end_tolerance!r}")
+    # Below these a plan's times overflow; no machine is this slow or its servo this fast.
+    if m.ts < 1e-6:
+        bad("machine.ts", f"{m.ts:g} s is shorter than any servo period (at least 1e-06 s)")
+    for name in ("rapid_rate", "max_feed"):
+        if getattr(m, name) < 1e-6:
+            bad(f"machine.{name}", f"{getattr(m, name):g} mm/s is no motion (at least 1e-06 mm/s)")
+    for a in m.axes:
+        for name, unit in (("max_velocity", "mm/s"), ("max_acceleration", "mm/s^2"), ("max_jerk", "mm/s^3")):
+            if getattr(a, name) < 1e-6:
+                bad(f"axes.{a.name}.{name}", f"{getattr(a, name):g} {unit} is no motion (at least 1e-06 {unit})")
     if m.substep > m.ts:
         bad("machine.substep", f"must not exceed ts ({m.ts} s)")
     if m.profile not in ("trapezoid", "scurve"):

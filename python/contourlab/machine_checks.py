@@ -10,8 +10,9 @@ Two things a machine file can get wrong although every number in it is valid:
   command held in between) is unstable once the loop gain Kp kv reaches about 2/ts, and rings
   well before.
 
-Both are checked on the plant as the core simulates it (RK4 at ``ts / ceil(ts / substep)``, the
-command held over each period), with viscous friction, the one linear effect, included.
+The first is checked on the plant as the core integrates it (RK4 at ``ts / ceil(ts / substep)``),
+the second on the plant's exact response over a period with the command held (so that a bad
+sub-step is not blamed on the period); viscous friction, the one linear effect, is included.
 """
 
 from __future__ import annotations
@@ -27,24 +28,38 @@ P_LOOP_UNSTABLE = 1.0
 #: per loop time constant 1/(Kp kv); warned, since a slow controller may be what is studied.
 P_LOOP_COARSE = 0.2
 
+#: Most RK4 sub-steps in one control period: past this a period costs more than a real
+#: servo step would be worth simulating (and the count itself can overflow).
+MAX_SUBSTEPS = 10000
+
 #: A suggested value is this fraction of the limit found, so that it is not on the edge.
 MARGIN = 0.8
 
 
 def rk4_growth(z: complex) -> float:
-    """|R(z)| of classical RK4 for ``z = h lambda``: below 1 the mode decays as it should."""
-    return abs(1 + z + z * z / 2 + z ** 3 / 6 + z ** 4 / 24)
+    """|R(z)| of classical RK4 for ``z = h lambda``: below 1 the mode decays as it should
+    (inf where it overflows)."""
+    try:
+        g = abs(1 + z + z * z / 2 + z ** 3 / 6 + z ** 4 / 24)
+    except OverflowError:
+        return math.inf
+    return g if g == g else math.inf
 
 
 def velocity_loop_poles(axis) -> np.ndarray:
-    """Poles of the axis's simulated velocity loop, rad/s (viscous friction included).
+    """Poles of the axis's simulated velocity loop, rad/s (viscous friction included); NaN
+    where the numbers overflow.
 
     The position integrator's pole at 0 is left out: RK4 integrates it exactly.
     """
-    stiffness = 1.0 + axis.kv * axis.viscous  # viscous friction feeds -viscous v into the command
-    if axis.plant_order == 1:
-        return np.array([-stiffness / axis.tau], dtype=complex)
-    return np.roots([1.0, 2.0 * axis.zeta * axis.wn, axis.wn ** 2 * stiffness]).astype(complex)
+    with np.errstate(all="ignore"):
+        stiffness = 1.0 + axis.kv * axis.viscous  # viscous friction feeds -viscous v into the command
+        if axis.plant_order == 1:
+            return np.array([-stiffness / axis.tau], dtype=complex)
+        coefficients = np.array([1.0, 2.0 * axis.zeta * axis.wn, axis.wn ** 2 * stiffness])
+        if not np.isfinite(coefficients).all():
+            return np.array([np.nan, np.nan], dtype=complex)
+        return np.roots(coefficients).astype(complex)
 
 
 def substeps(ts: float, substep: float) -> int:
@@ -98,30 +113,47 @@ def _plant_matrix(axis) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
-def sampled_p_loop_radius(axis, ts: float, substep: float) -> float:
-    """Spectral radius of the axis's P loop as simulated: RK4 over ts, command held, Vc = -Kp p."""
+def _expm(m: np.ndarray) -> np.ndarray:
+    """Matrix exponential (scaling and squaring of a Taylor series); NaN where it overflows."""
+    norm = float(np.abs(m).sum(axis=1).max())
+    if not math.isfinite(norm):
+        return np.full_like(m, np.nan)
+    squarings = max(0, int(math.ceil(math.log2(norm))) + 1) if norm > 0.5 else 0
+    a = m / 2.0 ** squarings
+    result = term = np.eye(m.shape[0])
+    for k in range(1, 19):
+        term = term @ a / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def sampled_p_loop_radius(axis, ts: float) -> float:
+    """Spectral radius of the axis's P loop sampled every ts: the plant over one period (exact,
+    the command held), closed by Vc = -Kp p. Below 1 the loop settles; inf where it overflows."""
     a, b = _plant_matrix(axis)
     n = a.shape[0]
     aug = np.zeros((n + 1, n + 1))
     aug[:n, :n] = a
     aug[:n, n] = b
-    k = substeps(ts, substep)
-    z = aug * (ts / k)
-    step = np.eye(n + 1) + z + z @ z / 2 + z @ z @ z / 6 + z @ z @ z @ z / 24
-    period = np.linalg.matrix_power(step, k)
-    phi, gamma = period[:n, :n], period[:n, n]
-    closed = phi - np.outer(gamma, np.eye(n)[0]) * axis.kp
     with np.errstate(all="ignore"):
+        period = _expm(aug * ts)
+        phi, gamma = period[:n, :n], period[:n, n]
+        closed = phi - np.outer(gamma, np.eye(n)[0]) * axis.kp
+        if not np.isfinite(closed).all():
+            return math.inf
         radius = float(np.max(np.abs(np.linalg.eigvals(closed))))
     return radius if math.isfinite(radius) else math.inf
 
 
-def longest_stable_period(axis, substep: float) -> float:
+def longest_stable_period(axis) -> float:
     """Longest control period, s, at which the axis's sampled P loop is stable (bisected)."""
-    lo, hi = 0.0, 4.0 / (axis.kp * axis.kv)
+    gain = axis.kp * axis.kv
+    lo, hi = 0.0, min(4.0 / gain, 1e6) if gain > 0 else 1e6
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        if sampled_p_loop_radius(axis, mid, min(substep, mid)) < P_LOOP_UNSTABLE:
+        if sampled_p_loop_radius(axis, mid) < P_LOOP_UNSTABLE:
             lo = mid
         else:
             hi = mid
@@ -141,28 +173,29 @@ def check_machine(machine) -> tuple[list[tuple[str, str]], list[str]]:
     """
     errors: list[tuple[str, str]] = []
     warnings: list[str] = []
-    h = machine.ts / substeps(machine.ts, machine.substep)
+    plants = {}
     for axis in machine.axes:
         poles = velocity_loop_poles(axis)
         plant = (f"first-order, tau = {axis.tau:g} s" if axis.plant_order == 1
                  else f"zeta = {axis.zeta:g}, wn = {axis.wn:g} rad/s")
-        if axis.viscous and any(p.real >= 0 for p in poles):
+        gain = axis.kp * axis.kv
+        if not np.isfinite(poles).all():
+            errors.append((f"axes.{axis.name}", f"the plant's poles overflow ({plant}): not a drive that can be "
+                           "simulated"))
+        elif axis.viscous and any(p.real >= 0 for p in poles):
             errors.append((f"axes.{axis.name}.viscous",
                            f"{axis.viscous:g} V per mm/s makes the velocity loop unstable "
                            f"(1 + kv viscous = {1 + axis.kv * axis.viscous:.3g} must be > 0)"))
-            continue
-        worst = max(poles, key=lambda p: rk4_growth(h * p))
-        if rk4_growth(h * worst) >= 1.0:
-            limit = largest_stable_substep(poles)
-            errors.append(("machine.substep",
-                           f"RK4 at a sub-step of {h:g} s cannot integrate axis {axis.name}'s plant ({plant}: "
-                           f"a pole at {_pole(worst)} rad/s, |h lambda| = {abs(h * worst):.3g}, outside RK4's "
-                           f"stability region); substep = {nice_below(MARGIN * limit):g} or less integrates it"))
-            continue
-        gain = axis.kp * axis.kv
-        radius = sampled_p_loop_radius(axis, machine.ts, machine.substep)
-        if radius >= P_LOOP_UNSTABLE:
-            ts_max = longest_stable_period(axis, machine.substep)
+        elif not (0 < gain < math.inf) or not 0 < P_LOOP_COARSE / gain < math.inf:
+            errors.append((f"axes.{axis.name}.kp", f"the loop gain Kp kv = {axis.kp:g} * {axis.kv:g} = {gain:g} 1/s "
+                           "is out of any usable range"))
+        else:
+            plants[axis.name] = (axis, poles, plant, gain)
+    # The control period against the P loop first: it does not depend on the integrator.
+    for axis, poles, plant, gain in plants.values():
+        radius = sampled_p_loop_radius(axis, machine.ts)
+        if not radius < P_LOOP_UNSTABLE:
+            ts_max = longest_stable_period(axis)
             # A servo period over 10 ms is the odd one out; below, the gain is.
             errors.append(("machine.ts" if machine.ts > 0.01 else f"axes.{axis.name}.kp",
                            f"the P loop of axis {axis.name} (Kp kv = {gain:.4g} 1/s) sampled every ts = "
@@ -174,6 +207,20 @@ def check_machine(machine) -> tuple[list[tuple[str, str]], list[str]]:
             warnings.append(f"machine {machine.name!r}: axis {axis.name}'s P loop (Kp kv = {gain:.4g} 1/s) is "
                             f"sampled coarsely: ts = {machine.ts:g} s is {gain * machine.ts:.2g} of its time "
                             f"constant; it rings (ts <= {nice_below(P_LOOP_COARSE / gain):g} s samples it smoothly)")
+    count = machine.ts / machine.substep
+    if not count <= MAX_SUBSTEPS:
+        errors.append(("machine.substep", f"{machine.substep:g} s is ts / {count:.3g}: at most {MAX_SUBSTEPS} "
+                       f"sub-steps a control period (substep >= {machine.ts / MAX_SUBSTEPS:g} s)"))
+        return errors, warnings
+    h = machine.ts / substeps(machine.ts, machine.substep)
+    for axis, poles, plant, gain in plants.values():
+        worst = max(poles, key=lambda p: rk4_growth(h * p))
+        if not rk4_growth(h * worst) < 1.0:
+            limit = largest_stable_substep(poles)
+            errors.append(("machine.substep",
+                           f"RK4 at a sub-step of {h:g} s cannot integrate axis {axis.name}'s plant ({plant}: "
+                           f"a pole at {_pole(worst)} rad/s, |h lambda| = {abs(h * worst):.3g}, outside RK4's "
+                           f"stability region); substep = {nice_below(MARGIN * limit):g} or less integrates it"))
     return errors, warnings
 
 

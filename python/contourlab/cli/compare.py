@@ -8,7 +8,7 @@ import sys
 from ..controllers import CONTROLLERS, ESTIMATORS
 from ..errors import OptionError
 from .common import add_machine_options, add_tuning_options, check_tuning_applies, controller_spec
-from .pipeline import CommandOutputs, add_output_options, load_and_plan, print_summary, simulate_runs
+from .pipeline import CommandOutputs, add_output_options, check_horizon, load_and_plan, print_summary, simulate_runs
 
 
 def register(sub) -> None:
@@ -65,6 +65,7 @@ def parse_controllers(text: str, args) -> list:
 
 
 def main(args) -> int:
+    check_horizon(args)
     specs = parse_controllers(args.controllers, args)  # before planning: a typo fails at once
     check_tuning_applies([s.name for s in specs], args)
     with CommandOutputs.from_args(args) as outputs:

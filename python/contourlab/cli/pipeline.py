@@ -29,6 +29,8 @@ import signal
 import threading
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import OptionError, OutputError
 from ..machine import Machine
 from ..metrics import Metrics
@@ -74,6 +76,16 @@ def start_position(args) -> tuple[float, float, float]:
         return check_start(start, "--start")
     except ValueError:
         raise OptionError(f"--start {args.start}: beyond the coordinate range (±1e9 mm)") from None
+
+
+def check_horizon(args) -> None:
+    """--horizon within the core's range, checked here since a value past a C int cannot even
+    reach the core's own check."""
+    from .. import _core
+
+    n, most = getattr(args, "horizon", None), _core.RhcSettings.max_horizon
+    if n is not None and not 1 <= n <= most:
+        raise OptionError(f"--horizon {n}: the horizon is 1 to {most} control steps")
 
 
 def machine_file(name: str) -> str | None:
@@ -306,11 +318,16 @@ def simulate_with_progress(planned, spec, keep: bool = True, *, recording=None, 
     bar = ProgressBar(f"{spec.label:>14}")
     try:
         run = simulate(planned, spec, keep=keep, progress=bar, on_chunk=on_chunk, force=force)
-        if recording is not None:
-            recording.log_metrics(spec, run.metrics)
-        return run
+    except np.linalg.LinAlgError as exc:
+        # The rhc's closed-loop check (contourlab.tuning) on weights so far apart that its
+        # Riccati recursion is singular: the tuning, not the run, is what is wrong.
+        raise OptionError(f"{spec.label}: the closed-loop stability check cannot be computed for this tuning "
+                          f"({exc}): --q, --s, --lag, --r and --integral are too far apart") from None
     finally:
         bar.close()
+    if recording is not None:
+        recording.log_metrics(spec, run.metrics)
+    return run
 
 
 def simulate_runs(outputs: CommandOutputs, planned, specs, keep: bool = True, force: bool = False) -> list:

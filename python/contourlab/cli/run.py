@@ -6,7 +6,7 @@ import sys
 
 from ..controllers import CONTROLLERS
 from .common import add_machine_options, add_tuning_options, check_tuning_applies, controller_spec
-from .pipeline import CommandOutputs, add_output_options, load_and_plan, print_summary, simulate_runs
+from .pipeline import CommandOutputs, add_output_options, check_horizon, load_and_plan, print_summary, simulate_runs
 
 
 def register(sub) -> None:
@@ -27,6 +27,7 @@ def register(sub) -> None:
 
 def main(args) -> int:
     check_tuning_applies([args.controller], args)  # before planning: a misplaced flag fails at once
+    check_horizon(args)
     spec = controller_spec(args.controller, args)
     # Per-step arrays are kept only when an output needs them: a program of millions of
     # blocks would otherwise hold hundreds of MB of them.
