@@ -146,3 +146,13 @@ def test_a_late_error_in_a_long_line_still_has_its_column(capsys, tmp_path):
     prog = write(tmp_path, "late.nc", "G1 F100 " + "X1 " * 3000 + "\n")
     code, _, err = cli(capsys, "check", prog)
     assert code == 2 and ":1:12: error: Multiple X words" in err
+
+
+def test_paper_refuses_its_outputs_before_minutes_of_simulation(capsys, tmp_path):
+    t0 = time.perf_counter()
+    code, out, err = cli(capsys, "paper", "--json", "/proc/x.json", "--out", tmp_path / "figs")
+    assert code == 2 and out == "" and err.startswith("contourlab: error: --json /proc/x.json:")
+    a_file = write(tmp_path, "figs.txt", "")
+    code, out, err = cli(capsys, "paper", "--out", a_file)
+    assert code == 2 and out == "" and "--out" in err and "not a directory" in err
+    assert time.perf_counter() - t0 < 10
