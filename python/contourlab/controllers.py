@@ -123,11 +123,18 @@ class ControllerSpec:
         for k in ("q", "s", "lag", "r", "integral"):
             if k in kwargs:
                 kwargs[k] = float(kwargs[k])
+        horizon = kwargs.get("horizon")
+        if horizon is not None and not 1 <= horizon <= _core.RhcSettings.max_horizon:
+            # Out of a C int's range the core could not even be told: say it in its words.
+            kwargs["horizon"] = 0 if horizon < 1 else _core.RhcSettings.max_horizon + 1
         try:
             settings = _core.RhcSettings(**kwargs)
             settings.validate()
-        except (_core.CoreError, OverflowError, TypeError) as exc:
-            raise ControllerError(str(exc)) from None
+        except (_core.CoreError, OverflowError, TypeError, RuntimeError) as exc:
+            message = str(exc)
+            if horizon is not None:
+                message = message.replace(f"got {kwargs['horizon']}", f"got {horizon}")
+            raise ControllerError(message) from None
         return settings
 
     def effective(self, key: str):

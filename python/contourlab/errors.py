@@ -9,6 +9,8 @@ written) and ``OptionError`` (a bad command-line value).
 
 from __future__ import annotations
 
+import re
+
 
 class UserError(ValueError):
     """Base of the errors the CLI reports as one line instead of a traceback."""
@@ -104,7 +106,7 @@ class OutputError(UserError):
         self.path = path
         self.option = option
         self.exit_code = exit_code
-        where = f"{option} {path}" if option else path
+        where = f"{option} {path}".strip() if option else path
         super().__init__(f"{where}: {reason}" if where else reason)
 
     def __reduce__(self):
@@ -155,11 +157,23 @@ class EndPointError(RunFault):
     """The run settled away from the program's end point."""
 
 
+#: Library messages name the settings to change in backticks (`r`, `force`); on the command
+#: line they are these flags.
+SETTING_FLAGS = {"horizon": "--horizon", "q": "--q", "s": "--s", "lag": "--lag", "r": "--r",
+                 "integral": "--integral", "feedforward": "--feedforward", "estimator": "--estimator",
+                 "force": "--force"}
+
+
+def in_flags(message: str) -> str:
+    """A library message with its backticked settings as the command line's flags."""
+    return re.sub(r"`([a-z_]+)`", lambda m: SETTING_FLAGS.get(m.group(1), m.group(1)), message)
+
+
 def report(exc: UserError) -> str:
-    """The one line the CLI prints for a user error."""
+    """The one line the CLI prints for a user error (settings named as the CLI's flags)."""
     if isinstance(exc, GCodeError):
         return str(exc)
     if isinstance(exc, PlanningError) and exc.line:
         where = f"{exc.file or '<string>'}:{exc.line}" + (f":{exc.column}" if exc.column else "")
         return f"{where}: error: {exc.message}"
-    return f"contourlab: error: {exc}"
+    return f"contourlab: error: {in_flags(str(exc))}"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import math
+
 import numpy as np
 
 
@@ -16,7 +18,7 @@ class Metrics:
     after the program included); ``contour_error_rms_mm`` is over the feed-move samples
     (G1-G3) only; ``contour_error_max_steady_mm`` is the largest contour error over the
     feed-move samples in the second half of the total feed-move time: the steady state the
-    paper reports (0 when the program has no feed move). ``end_error_mm`` is how far from the
+    paper reports (NaN, null in JSON, when the program has no feed move). ``end_error_mm`` is how far from the
     program's end point the tool settled. ``corner_error_max_mm`` is the largest distance from
     a programmed corner (two feed moves meeting at an angle) to the tool's path, at G-code line
     ``corner_line`` (0 without corners): how far the tool rounded a corner off, which the
@@ -72,13 +74,14 @@ def steady_mask(feed_move: np.ndarray) -> np.ndarray:
 
 
 def contour_statistics(contour_error: np.ndarray, feed_move: np.ndarray) -> tuple[float, float, float]:
-    """Max (every sample), RMS (feed-move samples) and steady max of the contour error, mm."""
+    """Max (every sample), RMS (feed-move samples) and steady max of the contour error, mm;
+    RMS and steady are NaN (null in JSON, n/a in tables) for a run without feed moves."""
     ce = np.asarray(contour_error, dtype=float)
     feed_move = np.asarray(feed_move, dtype=bool)
-    if ce.size == 0:
-        return 0.0, 0.0, 0.0
+    ce_max = float(ce.max()) if ce.size else 0.0
+    if not feed_move.any():
+        # Nothing is measured over feed moves when there are none: not a zero.
+        return ce_max, math.nan, math.nan
     steady = steady_mask(feed_move)
-    steady_max = float(ce[steady].max()) if steady.any() else 0.0
     feed = ce[feed_move]
-    rms = float(np.sqrt(np.mean(feed * feed))) if feed.size else 0.0
-    return float(ce.max()), rms, steady_max
+    return ce_max, float(np.sqrt(np.mean(feed * feed))), float(ce[steady].max())

@@ -292,13 +292,13 @@ def _check_stability(machine, spec, force: bool):
         return check
     r = tuning.stable_effort_weight(machine, spec)
     settings = spec.rhc_settings()
-    suggestion = (f"a stable choice with these Q, S, L and N is R >= {r:.3g} 1/V^2 (--r {r:.3g})" if np.isfinite(r)
+    suggestion = (f"a stable choice with these Q, S, L and N is `r` {r:.3g} 1/V^2 or more" if np.isfinite(r)
                   else "no effort weight makes it stable")
     raise UnstableTuningError(
         f"{spec.label} with Q = {settings.q:g}, S = {settings.s:g}, L = {settings.lag:g}, R = {settings.r:g}, "
         f"N = {settings.horizon} is unstable on machine {machine.name!r}: the closed loop's spectral radius is "
         f"{check.radius:.4g} (>= {tuning.STABILITY_LIMIT}) {check.direction(machine.axis_names)}; {suggestion}, "
-        "or lower --q/--s/--lag; --force simulates it anyway")
+        f"or lower `q`, `s`{', `integral`' if settings.integral > 0 else ''} or `lag`; `force` simulates it anyway")
 
 
 def _end_error(position, program, machine) -> float:
@@ -322,11 +322,11 @@ def _fault(status, spec, planned, segment: int):
             f"following-error fault {where} under {spec.label}: axis {axis} is {status.value:.4g} mm from its "
             f"command, over its limit of {status.limit:.4g} mm (machine {machine.name!r}, ferror/min_ferror); "
             "the controller cannot follow this program on this machine"
-            + ("" if spec.name != "rhc" else ": try a larger --r or smaller --q/--s/--lag"),
+            + ("" if spec.name != "rhc" else ": try a larger `r` or smaller `q`, `s` or `lag`"),
             time_s=status.time_s, step=status.step, axis=axis, line=line,
         )
     return DivergenceError(
         f"run diverged {where} under {spec.label}: {status.reason}; the controller is unstable on machine "
-        f"{machine.name!r}" + (": increase --r (more control-effort weight) or lower --q/--s" if spec.name == "rhc" else ""),
+        f"{machine.name!r}" + (": raise `r` (more control-effort weight) or lower `q` or `s`" if spec.name == "rhc" else ""),
         time_s=status.time_s, step=status.step, line=line,
     )

@@ -19,6 +19,7 @@ saturation, friction, loads) are checked by simulating the paper programs.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -240,7 +241,15 @@ class Stability:
 @functools.lru_cache(maxsize=256)
 def _stability(machine: Machine, settings_key: tuple) -> Stability:
     st = _core.RhcSettings(**dict(settings_key))
-    radius, tangent = spectral_radius(machine, st, worst_tangent=True)
+    try:
+        with np.errstate(all="ignore"):
+            radius, tangent = spectral_radius(machine, st, worst_tangent=True)
+    except (np.linalg.LinAlgError, ValueError):
+        # Weights so extreme that the recursion or the eigenvalues break down in floating
+        # point: no loop built on them can be trusted.
+        radius, tangent = math.inf, np.zeros(machine.q)
+    if not math.isfinite(radius):
+        radius = math.inf
     return Stability(radius, tuple(float(x) for x in tangent), radius < STABILITY_LIMIT)
 
 
@@ -278,7 +287,12 @@ def stable_effort_weight(machine: Machine, settings=None, limit: float = STABILI
         trial = _core.RhcSettings(**dict(_key(st)))
         trial.r = r
         trial.r_axis = None
-        return spectral_radius(machine, trial)
+        try:
+            with np.errstate(all="ignore"):
+                rho = spectral_radius(machine, trial)
+        except (np.linalg.LinAlgError, ValueError):
+            return math.inf
+        return rho if math.isfinite(rho) else math.inf
 
     hi = max(st.r, 1e-9)
     for _ in range(40):

@@ -16,11 +16,19 @@ import sys
 COMMANDS = ("run", "compare", "check", "survey", "paper", "bench", "identify", "view")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line, like every other error of the command
+    (the usage itself is one ``--help`` away). Subcommand parsers are made of the same class."""
+
+    def error(self, message):
+        self.exit(2, f"contourlab: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every command that is installed."""
     from .. import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="contourlab",
         description="Multi-axis contouring-control laboratory: plan a G-code program, simulate "
         "the servo axes under a controller at a fixed rate, and measure the contour error "

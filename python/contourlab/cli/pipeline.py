@@ -54,6 +54,7 @@ def add_output_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--npz", metavar="FILE", help="save arrays t, reference, position, command, contour_error")
     g.add_argument("--plot", metavar="FILE.png|.svg|.pdf", help="save a figure (format by extension): programmed "
                    "and actual paths (error magnified, factor stated) and contour error over time")
+    g.add_argument("--view", action="store_true", help="open the --rrd recording in the Rerun viewer when done")
 
 
 def check_output_paths(args, inputs=()) -> None:
@@ -105,15 +106,17 @@ class CommandOutputs:
     what was simulated), and SIGTERM/SIGHUP are Ctrl-C while it runs.
     """
 
-    def __init__(self, files: dict[str, str | None]):
+    def __init__(self, files: dict[str, str | None], view: bool = False):
         self.files = {flag: str(value) for flag, value in files.items() if value}
+        self.view = view
         self.recording = None
         self._saved_handlers: dict = {}
 
     @classmethod
     def from_args(cls, args, options=_OUTPUT_OPTIONS) -> "CommandOutputs":
-        """The outputs a command's options name (``--rrd``, ``--json``, ``--npz``, ``--plot``)."""
-        return cls({f"--{opt}": getattr(args, opt, None) for opt in options})
+        """The outputs a command's options name (``--rrd``, ``--json``, ``--npz``, ``--plot``,
+        and ``--view`` to open the recording when done)."""
+        return cls({f"--{opt}": getattr(args, opt, None) for opt in options}, view=bool(getattr(args, "view", False)))
 
     def __getitem__(self, flag: str) -> str | None:
         return self.files.get(flag)
@@ -126,6 +129,8 @@ class CommandOutputs:
         OutputError
         """
         check_outputs(self.files, inputs)
+        if self.view and not self.files.get("--rrd"):
+            raise OutputError("needs --rrd FILE: the recording it opens", option="--view")
         plot = self.files.get("--plot")
         if plot:
             try:
@@ -251,6 +256,10 @@ class CommandOutputs:
                 arrays[f"contour_error_{name}"] = r.contour_error
             self.write_npz(**arrays)
         self.write_plot(planned, runs)
+        if self.view:
+            from .view import open_viewer
+
+            open_viewer(self.files["--rrd"], wait=False)
 
     def _write(self, flag, write, data) -> None:
         path = self.files.get(flag)

@@ -16,6 +16,7 @@ import math
 import re
 
 from ..program import LINE, RAPID
+from .codes import MAX_COORDINATE_MM
 from .interpreter import ProgramEnd, collect_plain, gcode10
 from .owords import Source
 from .problems import LexError, LineError
@@ -54,6 +55,7 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
     source, start = main, first
     ip.set_source(source, ip.nblk)
     fast_line = _FAST_LINE.fullmatch
+    big = MAX_COORDINATE_MM  # beyond it (or not finite) the general path reports the line
     inf = math.inf
     nan = math.nan
     plain_line = PLAIN_LINE.fullmatch
@@ -101,7 +103,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                     else:
                         mtb = motion_mode
                     if (0.0 <= fr < inf and (mtb == 0 or (mtb == 10 and fr != 0.0) or mtb == -1)
-                            and -inf < nx + ny + nz < inf and motion_mode < 700):
+                            and -big <= nx <= big and -big <= ny <= big and -big <= nz <= big
+                            and motion_mode < 700):
                         feed_rate = fr
                         if mtb != -1:
                             motion_mode = mtb
