@@ -172,6 +172,15 @@ private:
 
     // Everything called from the recursion's loop is inlined: a call would push the
     // loop-carried blocks through memory.
+    // Y = H B L^-T from the stage's H B and L, and the stage's factors kept for the next step.
+    EIGEN_ALWAYS_INLINE void keep_stage(Stage& f, int i) {
+        f.y_p = f.hb_p;
+        f.y_v = f.hb_v;
+        right_solve_unit_lower_transposed(f.sl, f.y_p, Axes);
+        right_solve_unit_lower_transposed(f.sl, f.y_v, Axes);
+        stages_[static_cast<std::size_t>(i)] = f;
+    }
+
     EIGEN_ALWAYS_INLINE static Vec load(const double* x) { return Eigen::Map<const Vec>(x); }
 
     // g = H_{i+1} w_i + h_{i+1} with w_i = B base(i), from H_{i+1} B.
@@ -237,17 +246,13 @@ private:
                 }
             for (int r = 0; r < 3; ++r) g(r, r) += r_[r];
             factor(g, f.sl, f.inv_d);
-            // H B, then Y = H B L^-T by columns.
+            // H B, then Y = H B L^-T.
             for (int r = 0; r < 3; ++r)
                 for (int c = 0; c < 3; ++c) {
                     f.hb_p(r, c) = pp[kUpper[r < c ? r : c][r < c ? c : r]] * bp_[c] + pv[r * 3 + c] * bv_[c];
                     f.hb_v(r, c) = pv[c * 3 + r] * bp_[c] + vv[kUpper[r < c ? r : c][r < c ? c : r]] * bv_[c];
                 }
-            f.y_p = f.hb_p;
-            f.y_v = f.hb_v;
-            right_solve_unit_lower_transposed(f.sl, f.y_p, Axes);
-            right_solve_unit_lower_transposed(f.sl, f.y_v, Axes);
-            stages_[static_cast<std::size_t>(i)] = f;
+            keep_stage(f, i);
             if (i == 0) {
                 for (int r = 0; r < 3; ++r)
                     for (int c = 0; c < 3; ++c) {
@@ -320,11 +325,7 @@ private:
             factor(g, f.sl, f.inv_d);
             f.hb_p = hpp * bp_cols_ + hpv * bv_cols_;
             f.hb_v = hvp * bp_cols_ + hvv * bv_cols_;
-            f.y_p = f.hb_p;
-            f.y_v = f.hb_v;
-            right_solve_unit_lower_transposed(f.sl, f.y_p, Axes);
-            right_solve_unit_lower_transposed(f.sl, f.y_v, Axes);
-            stages_[static_cast<std::size_t>(i)] = f;
+            keep_stage(f, i);
             if (i == 0) {
                 h1_pp_ = hpp;
                 h1_pv_ = hpv;

@@ -18,7 +18,21 @@ class UserError(ValueError):
     exit_code = 2
 
 
-class GCodeError(UserError):
+class _ProgramPlaceError(UserError):
+    """An error at a place in a program: its file, line and column."""
+
+    def __init__(self, message: str, file: str | None = None, line: int = 0, column: int = 0):
+        self.message = message
+        self.file = file
+        self.line = line
+        self.column = column
+        super().__init__(self.__str__())
+
+    def __reduce__(self):
+        return (type(self), (self.message, self.file, self.line, self.column))
+
+
+class GCodeError(_ProgramPlaceError):
     """A G-code program is invalid or uses an unsupported feature.
 
     Attributes
@@ -33,21 +47,11 @@ class GCodeError(UserError):
         What is wrong, naming the feature.
     """
 
-    def __init__(self, message: str, file: str | None = None, line: int = 0, column: int = 0):
-        self.message = message
-        self.file = file
-        self.line = line
-        self.column = column
-        super().__init__(self.__str__())
-
     def __str__(self) -> str:
         return f"{self.file or '<string>'}:{self.line}:{self.column}: error: {self.message}"
 
-    def __reduce__(self):
-        return (type(self), (self.message, self.file, self.line, self.column))
 
-
-class PlanningError(UserError):
+class PlanningError(_ProgramPlaceError):
     """A valid program that cannot be planned on the machine (an axis it lacks, no feed rate).
 
     Not a :class:`GCodeError`: the program may be fine on another machine. It still names the
@@ -65,21 +69,11 @@ class PlanningError(UserError):
         1-based column, or 0.
     """
 
-    def __init__(self, message: str, file: str | None = None, line: int = 0, column: int = 0):
-        self.message = message
-        self.file = file
-        self.line = line
-        self.column = column
-        super().__init__(self.__str__())
-
     def __str__(self) -> str:
         if not self.line:
             return self.message
         where = f"{self.file or '<string>'}:{self.line}" + (f":{self.column}" if self.column else "")
         return f"{where}: {self.message}"
-
-    def __reduce__(self):
-        return (type(self), (self.message, self.file, self.line, self.column))
 
 
 class OptionError(UserError):
