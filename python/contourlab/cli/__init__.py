@@ -1,5 +1,5 @@
 """The ``contourlab`` command line: ``run``, ``compare``, ``check``, ``paper``, ``bench``, ``identify``,
-``view``.
+``view``, ``tune``, ``sweep``.
 
 Each command lives in its own module of this package and provides ``register(subparsers)``,
 which adds its parser and sets ``func`` to a function ``(args) -> int`` (the exit code).
@@ -13,7 +13,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ("run", "compare", "check", "survey", "paper", "bench", "identify", "view")
+COMMANDS = ("run", "compare", "check", "survey", "paper", "bench", "identify", "view", "tune", "sweep")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -26,6 +26,9 @@ def add_tuning_options(parser: argparse.ArgumentParser) -> None:
     """The RHC tuning flags; their defaults are the core's (``_core.RhcSettings``)."""
     d = RHC_DEFAULTS
     g = parser.add_argument_group("contouring controller (rhc) tuning")
+    g.add_argument("--tuning", default=None, metavar="FILE.toml",
+                   help="rhc tuning file (an [rhc] table, as `contourlab tune --toml` writes it); the tuning "
+                   "flags below override its values")
     g.add_argument("--estimator", choices=ESTIMATORS, default=None,
                    help=f"contour-error estimator: reference (the paper's) or foot (default {d.estimator})")
     g.add_argument("--horizon", type=int, default=None, metavar="N",
@@ -58,7 +61,8 @@ def _core_max_horizon() -> int:
 
 #: Flags of the tuning fields, for messages in the command line's own terms.
 TUNING_FLAGS = {"horizon": "--horizon", "q": "--q", "s": "--s", "lag": "--lag", "r": "--r",
-                "integral": "--integral", "feedforward": "--feedforward", "estimator": "--estimator"}
+                "integral": "--integral", "feedforward": "--feedforward", "estimator": "--estimator",
+                "tuning": "--tuning"}
 
 
 def parse_start(text: str | None) -> tuple[float, float, float]:
@@ -83,7 +87,8 @@ def tuning_from_args(args) -> dict:
 
 
 def controller_spec(name: str, args, estimator: str | None = None) -> ControllerSpec:
-    """The spec for one controller name with the tuning flags applied.
+    """The spec for one controller name with the tuning applied: ``--tuning FILE``'s values,
+    overridden by the tuning flags given.
 
     Raises
     ------
@@ -93,19 +98,30 @@ def controller_spec(name: str, args, estimator: str | None = None) -> Controller
     """
     if name not in CONTROLLERS:
         raise OptionError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
-    tuning = tuning_from_args(args)
-    estimator = estimator or getattr(args, "estimator", None)
     if name != "rhc":
         return ControllerSpec(name=name)
+    tuning = tuning_from_args(args)
+    estimator = estimator or getattr(args, "estimator", None)
+    path = getattr(args, "tuning", None)
+    from_file = {}
+    if path:
+        from ..tuning_file import read_tuning
+
+        from_file = read_tuning(path)  # each field checked on its own, the errors naming file and field
+    estimator = estimator or from_file.pop("estimator", None) or "foot"
+    from_file.pop("estimator", None)
     try:
-        return ControllerSpec(name=name, estimator=estimator or "foot", **tuning)
+        return ControllerSpec(name=name, estimator=estimator, **(from_file | tuning))
     except ControllerError as exc:
-        raise OptionError(_in_flags(str(exc), tuning)) from None
+        # A combination the core refuses: name the flags and, if any value came from it, the file.
+        message = _in_flags(str(exc), tuning)
+        raise OptionError(f"{path}: {message}" if from_file else message) from None
 
 
 def check_tuning_applies(names, args) -> None:
     """Refuse tuning flags when none of the controllers takes them (``--r`` with ``p``)."""
-    given = list(tuning_from_args(args)) + (["estimator"] if getattr(args, "estimator", None) else [])
+    given = (list(tuning_from_args(args)) + (["estimator"] if getattr(args, "estimator", None) else [])
+             + (["tuning"] if getattr(args, "tuning", None) else []))
     if given and "rhc" not in names:
         flags = ", ".join(TUNING_FLAGS[k] for k in given)
         raise OptionError(f"{flags}: tuning of the rhc controller, which is not among the controllers run "

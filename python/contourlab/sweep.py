@@ -1,0 +1,510 @@
+"""Parameter sweeps: every combination of a grid of tuning, feed and machine values, run on a
+local process pool or a Dask cluster, as one tidy table (one row per run).
+
+A grid axis is ``NAME=V1,V2,...``:
+
+* a tuning field of the rhc: ``horizon``, ``q``, ``s``, ``lag``, ``r``, ``integral``,
+  ``feedforward`` (on/off), ``estimator`` (reference/foot);
+* ``feed``: a feed override, every programmed feed scaled by the factor (rapids are not);
+* ``<axis>.<field>``: a field of one axis, e.g. ``y.kv=75,112.5`` (the plant's velocity gain
+  of axis Y; the controller's design model keeps ``design_kv`` unless that is swept too);
+* ``machine.<field>``: a machine field, e.g. ``machine.ts=0.001,0.0005``.
+
+:func:`expand` turns programs, a machine, a base controller spec and the grid into
+:class:`SweepTask` s, one per (program, grid point); :func:`run_task` is the pure function that
+runs one (plan, stability check, simulation) and returns its row; :func:`run_sweep` maps it
+over the tasks in this process, on a ``concurrent.futures.ProcessPoolExecutor`` or on a Dask
+cluster (``distributed.Client.map``). The rows are the same every way: the same function on
+the same inputs, BLAS held to one thread everywhere. Only ``wall_time_s`` differs from run to
+run.
+
+A run that faults (unstable tuning, following error, divergence, end point) is a row too:
+``status`` says which, ``message`` what happened, its metrics are NaN, and its spectral
+radius is filled in (that is what a sweep across a stability boundary is for).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import itertools
+import math
+import os
+import time
+from dataclasses import dataclass, fields
+from typing import Callable, Sequence
+
+from . import blas
+from .controllers import ESTIMATORS, TUNING_FIELDS, ControllerError, ControllerSpec
+from .errors import (DivergenceError, EndPointError, FollowingErrorFault, OptionError, RunFault,
+                     UnstableTuningError)
+from .machine import Axis, Machine, MachineError
+
+#: Grid names of the rhc tuning (ControllerSpec fields).
+TUNING_NAMES = tuple(TUNING_FIELDS) + ("estimator",)
+#: Weights, drawn on log axes in heat maps.
+LOG_NAMES = ("q", "s", "lag", "r", "integral")
+#: Machine and axis fields that cannot be swept.
+_FIXED_MACHINE_FIELDS = ("name", "axes", "description")
+_FIXED_AXIS_FIELDS = ("name",)
+
+#: The metrics columns of a row, in order (all NaN when the run faulted).
+METRIC_COLUMNS = ("contour_error_max_mm", "contour_error_rms_mm", "contour_error_max_steady_mm",
+                  "tracking_error_max_mm", "command_max_v", "end_error_mm", "steps", "ts_s", "sim_time_s",
+                  "unstable", "wall_time_s")
+#: The tuning columns every row has (empty for controllers without tuning).
+SPEC_COLUMNS = ("controller", "estimator", "feedforward", "horizon", "q", "s", "lag", "r", "integral")
+#: What a fault is called in the ``status`` column.
+STATUS = ((UnstableTuningError, "unstable"), (FollowingErrorFault, "following-error"),
+          (DivergenceError, "divergence"), (EndPointError, "end-point"), (RunFault, "fault"))
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One ``--grid NAME=V1,V2,...``.
+
+    Attributes
+    ----------
+    name : str
+        The column name: a tuning field, ``feed``, ``<axis letter, lower case>.<field>`` or
+        ``machine.<field>``.
+    kind : str
+        ``tuning``, ``feed``, ``axis`` or ``machine``.
+    field : str
+        The field set (``feed`` for the feed override).
+    axis : str
+        The axis letter (upper case) for kind ``axis``, else "".
+    values : tuple
+        The values, in the order given, each of the field's type.
+    """
+
+    name: str
+    kind: str
+    field: str
+    axis: str
+    values: tuple
+
+    @property
+    def log_scale(self) -> bool:
+        """Whether a plot draws this parameter on a log axis (the weights)."""
+        return self.kind == "tuning" and self.field in LOG_NAMES
+
+
+def _field_kind(f) -> str:
+    return f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+
+
+def _parse_value(text: str, kind: str, where: str):
+    text = text.strip()
+    try:
+        if kind == "integer" or kind == "int":
+            value = int(text)
+        elif kind in ("number", "float", "Optional[float]"):
+            value = float(text)
+            if math.isnan(value):
+                raise ValueError
+        elif kind == "bool":
+            lowered = text.lower()
+            if lowered not in ("on", "off", "true", "false"):
+                raise ValueError
+            value = lowered in ("on", "true")
+        else:
+            value = text
+    except ValueError:
+        expected = {"integer": "an integer", "int": "an integer", "bool": "on or off"}.get(kind, "a number")
+        raise OptionError(f"{where}: expected {expected}, got {text!r}") from None
+    return value
+
+
+def parse_grid(text: str, machine: Machine) -> GridAxis:
+    """One ``--grid`` value, its values parsed to the field's type.
+
+    Raises
+    ------
+    OptionError
+        No ``=``, an unknown name or axis, no values, or a value of the wrong type; the
+        message names the grid.
+    """
+    name, sep, rest = text.partition("=")
+    name = name.strip()
+    where = f"--grid {text}"
+    if not sep or not name:
+        raise OptionError(f"{where}: expected NAME=V1,V2,... (e.g. q=100,1000 or y.kv=75,112.5)")
+    items = [v for v in rest.split(",") if v.strip()]
+    if not items:
+        raise OptionError(f"{where}: give at least one value after '='")
+    prefix, dot, field_name = name.partition(".")
+    if not dot:
+        if name == "feed":
+            kind, fld, axis, vkind = "feed", "feed", "", "number"
+        elif name in TUNING_NAMES:
+            kind, fld, axis, vkind = "tuning", name, "", ("str" if name == "estimator" else TUNING_FIELDS[name])
+        else:
+            raise OptionError(f"{where}: unknown name {name!r}; a tuning field ({', '.join(TUNING_NAMES)}), feed, "
+                              f"<axis>.<field> (e.g. y.kv) or machine.<field>")
+    elif prefix.lower() == "machine":
+        known = {f.name: f for f in fields(Machine) if f.name not in _FIXED_MACHINE_FIELDS}
+        if field_name not in known:
+            raise OptionError(f"{where}: unknown machine field {field_name!r}; fields: {', '.join(known)}")
+        kind, fld, axis, vkind = "machine", field_name, "", _field_kind(known[field_name])
+        name = f"machine.{field_name}"
+    else:
+        letter = prefix.upper()
+        if letter not in machine.axis_names:
+            raise OptionError(f"{where}: machine {machine.name!r} has no axis {prefix!r} (axes {machine.axis_names})")
+        known = {f.name: f for f in fields(Axis) if f.name not in _FIXED_AXIS_FIELDS}
+        if field_name not in known:
+            raise OptionError(f"{where}: unknown axis field {field_name!r}; fields: {', '.join(known)}")
+        kind, fld, axis, vkind = "axis", field_name, letter, _field_kind(known[field_name])
+        name = f"{letter.lower()}.{field_name}"
+    values = tuple(_parse_value(v, vkind, where) for v in items)
+    if kind == "tuning" and fld == "estimator":
+        bad = [v for v in values if v not in ESTIMATORS]
+        if bad:
+            raise OptionError(f"{where}: unknown estimator {bad[0]!r}; choose from {', '.join(ESTIMATORS)}")
+    if kind == "feed" and not all(v > 0 and math.isfinite(v) for v in values):
+        raise OptionError(f"{where}: a feed override is a factor > 0")
+    if len(set(values)) != len(values):
+        raise OptionError(f"{where}: a value is given twice")
+    return GridAxis(name=name, kind=kind, field=fld, axis=axis, values=values)
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """One run of a sweep: everything :func:`run_task` needs, picklable.
+
+    Attributes
+    ----------
+    index : int
+        The row's place in the table.
+    program_name : str
+        The program as the user named it.
+    program : contourlab.program.Program
+        The parsed program, before the feed override.
+    machine : Machine
+        The machine with this row's machine and axis fields.
+    spec : ControllerSpec
+        The controller with this row's tuning.
+    feed : float
+        Feed override factor.
+    grid_values : tuple of (column, value)
+        This row's machine and axis grid values (tuning and feed have their own columns).
+    force : bool
+        Simulate an rhc tuning that the stability check refuses.
+    """
+
+    index: int
+    program_name: str
+    program: object
+    machine: Machine
+    spec: ControllerSpec
+    feed: float
+    grid_values: tuple
+    force: bool = False
+
+
+def expand(programs: Sequence[tuple[str, object]], machine: Machine, base: ControllerSpec,
+           grid: Sequence[GridAxis], *, force: bool = False) -> list[SweepTask]:
+    """The tasks of a sweep: every program at every grid point, programs outermost, then the
+    grid axes in the order given (the last varying fastest).
+
+    Parameters
+    ----------
+    programs : sequence of (name, Program)
+    machine : Machine
+    base : ControllerSpec
+        The controller and the tuning the grid's tuning values replace.
+    grid : sequence of GridAxis
+    force : bool
+
+    Raises
+    ------
+    OptionError
+        A name swept twice, tuning swept for a controller without one, or a grid point the
+        machine or the core refuses (named with its values).
+    """
+    names = [g.name for g in grid]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise OptionError(f"--grid {twice[0]}: swept twice; give all its values in one --grid")
+    if base.name != "rhc" and any(g.kind == "tuning" for g in grid):
+        raise OptionError(f"--grid {next(g.name for g in grid if g.kind == 'tuning')}: tuning of the rhc controller, "
+                          f"not of {base.name!r}")
+    tasks = []
+    points = list(itertools.product(*(g.values for g in grid)))
+    for program_name, program in programs:
+        for point in points:
+            m, tuning, feed, shown = machine, {}, 1.0, []
+            for g, value in zip(grid, point):
+                if g.kind == "tuning":
+                    tuning[g.field] = value
+                elif g.kind == "feed":
+                    feed = value
+                elif g.kind == "machine":
+                    m = _set(m, g, value, lambda mm, g=g, v=value: mm.replace(**{g.field: v}))
+                    shown.append((g.name, value))
+                else:
+                    m = _set(m, g, value, lambda mm, g=g, v=value: mm.replace_axis(g.axis, **{g.field: v}))
+                    shown.append((g.name, value))
+            try:
+                spec = dataclasses.replace(base, **tuning)
+            except ControllerError as exc:
+                point_text = ", ".join(f"{k}={v}" for k, v in tuning.items())
+                raise OptionError(f"--grid {point_text}: {exc}") from None
+            tasks.append(SweepTask(index=len(tasks), program_name=program_name, program=program, machine=m,
+                                   spec=spec, feed=feed, grid_values=tuple(shown), force=force))
+    return tasks
+
+
+def _set(machine: Machine, g: GridAxis, value, change) -> Machine:
+    try:
+        return change(machine)
+    except MachineError as exc:
+        raise OptionError(f"--grid {g.name}={value}: {exc}") from None
+
+
+def override_feed(program, factor: float):
+    """The program with every programmed feed scaled by ``factor`` (G93 inverse-time blocks
+    take 1/factor as long); rapids and dwells unchanged."""
+    if factor == 1.0:
+        return program
+    return dataclasses.replace(program, feed=program.feed * factor, block_time=program.block_time / factor)
+
+
+def columns(grid: Sequence[GridAxis]) -> list[str]:
+    """The table's columns, in order, for a grid."""
+    shown = [g.name for g in grid if g.kind in ("machine", "axis")]
+    return (["program", "machine"] + shown + list(SPEC_COLUMNS) + ["feed", "status", "spectral_radius"]
+            + list(METRIC_COLUMNS) + ["message"])
+
+
+def run_task(task: SweepTask) -> dict:
+    """Plan and simulate one sweep task; its row (a run fault is a row with its status).
+
+    A pure function of the task: it runs the same in this process, a pool worker or a Dask
+    worker.
+    """
+    from . import tuning
+    from .planner import plan
+    from .simulation import simulate
+
+    spec, machine = task.spec, task.machine
+    row = {"program": task.program_name, "machine": machine.name}
+    row.update(dict(task.grid_values))
+    row["controller"] = spec.name
+    rhc = spec.name == "rhc"
+    row["estimator"] = (spec.estimator or "foot") if rhc else None
+    for key in ("feedforward", "horizon", "q", "s", "lag", "r", "integral"):
+        value = spec.effective(key) if rhc else None
+        row[key] = float(value) if key in LOG_NAMES else value
+    row["feed"] = task.feed
+    row["spectral_radius"] = tuning.stability(machine, spec).radius if rhc else None
+    try:
+        run = simulate(plan(override_feed(task.program, task.feed), machine), spec, keep=False, force=task.force)
+    except RunFault as exc:
+        row["status"] = next(name for cls, name in STATUS if isinstance(exc, cls))
+        row.update({k: math.nan for k in METRIC_COLUMNS})
+        row["message"] = str(exc)
+        return row
+    metrics = run.metrics.to_dict()
+    row["status"] = "ok"
+    row.update({k: metrics[k] for k in METRIC_COLUMNS})
+    row["message"] = ""
+    return row
+
+
+def _ordered(row: dict, cols: Sequence[str]) -> dict:
+    return {c: row.get(c) for c in cols}
+
+
+@contextlib.contextmanager
+def _environment(changes: dict):
+    """Environment variables set for processes started inside the block."""
+    saved = {k: os.environ.get(k) for k in changes}
+    os.environ.update(changes)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _init_worker() -> None:
+    blas.single_threaded()  # the environment already holds a fresh BLAS to one thread
+
+
+def run_sweep(tasks: Sequence[SweepTask], *, dask: str | None = None, workers: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """Run every task; the rows in task order.
+
+    Parameters
+    ----------
+    tasks : sequence of SweepTask
+    dask : str, optional
+        A Dask scheduler address (``tcp://host:8786``), or ``local`` to start a
+        ``distributed.LocalCluster`` of ``workers`` processes for this sweep. None: a local
+        process pool of ``workers`` processes (one: in this process).
+    workers : int, optional
+        Processes (default: the machine's CPU count; ignored with a remote scheduler).
+    progress : callable(done, total), optional
+        Called as runs finish.
+
+    Raises
+    ------
+    OptionError
+        Dask is not installed, or the scheduler cannot be reached.
+    """
+    tasks = list(tasks)
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise OptionError(f"--workers {workers}: give at least 1")
+    if dask:
+        rows = _run_dask(tasks, dask, workers, progress)
+    elif workers == 1 or len(tasks) <= 1:
+        rows = []
+        with blas.single_threaded():
+            for task in tasks:
+                rows.append(run_task(task))
+                if progress:
+                    progress(len(rows), len(tasks))
+    else:
+        rows = _run_pool(tasks, workers, progress)
+    return rows
+
+
+def _run_pool(tasks, workers, progress) -> list[dict]:
+    import concurrent.futures
+    import multiprocessing
+
+    # spawn: fresh interpreters that load BLAS with the one-thread environment (a fork would
+    # inherit this process's BLAS threads), and no threads of the parent copied mid-state.
+    context = multiprocessing.get_context("spawn")
+    rows = [None] * len(tasks)
+    with _environment(blas.SINGLE_THREAD_ENV), concurrent.futures.ProcessPoolExecutor(
+            max_workers=min(workers, len(tasks)), mp_context=context, initializer=_init_worker) as pool:
+        futures = {pool.submit(run_task, task): task.index for task in tasks}
+        for done, future in enumerate(concurrent.futures.as_completed(futures), 1):
+            rows[futures[future]] = future.result()
+            if progress:
+                progress(done, len(tasks))
+    return rows
+
+
+def _run_dask(tasks, address, workers, progress) -> list[dict]:
+    try:
+        import logging
+
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise OptionError("--dask needs dask's distributed scheduler: pip install \"contourlab[cluster]\" "
+                          "(or \"dask[distributed]\")") from None
+    cluster = None
+    try:
+        if address == "local":
+            # Dask's nannies start every worker with OMP/OPENBLAS/MKL_NUM_THREADS=1 already.
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(address, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise OptionError(f"--dask {address}: cannot reach the scheduler: {exc}") from None
+        with client:
+            futures = client.map(run_task, tasks, pure=False)
+            index = {f.key: t.index for f, t in zip(futures, tasks)}
+            rows = [None] * len(tasks)
+            for done, future in enumerate(as_completed(futures), 1):
+                rows[index[future.key]] = future.result()
+                if progress:
+                    progress(done, len(tasks))
+            return rows
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def tidy(rows: Sequence[dict], grid: Sequence[GridAxis]) -> list[dict]:
+    """The rows with every column of :func:`columns`, in order."""
+    cols = columns(grid)
+    return [_ordered(r, cols) for r in rows]
+
+
+def write_csv(path, rows: Sequence[dict], cols: Sequence[str]) -> None:
+    """The table as CSV (atomically): a header, one line a run; missing values empty."""
+    import csv
+
+    from .output import write_atomic
+
+    def cell(v):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            return ""
+        return repr(v) if isinstance(v, float) else v
+
+    def write(tmp):
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(cols)
+            for r in rows:
+                w.writerow([cell(r.get(c)) for c in cols])
+
+    write_atomic(path, write)
+
+
+def parquet_available() -> bool:
+    """Whether pyarrow, which writes Parquet, is installed."""
+    try:
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def write_parquet(path, rows: Sequence[dict], cols: Sequence[str]) -> None:
+    """The table as Parquet (atomically); needs pyarrow.
+
+    Raises
+    ------
+    OptionError
+        pyarrow is not installed.
+    """
+    if not parquet_available():
+        raise OptionError("--parquet needs pyarrow: pip install pyarrow (or write --csv)")
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from .output import write_atomic
+
+    table = pa.table({c: [r.get(c) for r in rows] for c in cols})
+    write_atomic(path, lambda tmp: pq.write_table(table, tmp))
+
+
+class ProgressLines:
+    """Progress of a long command as lines on stderr (for terminals and logs alike): nothing
+    for the first ``delay_s``, then a line at most every ``every_s``, and the last one.
+
+    Call with ``(done, total)`` and optionally a ``detail`` text for the line (what is best
+    so far); ``unit`` names what is counted.
+    """
+
+    def __init__(self, label: str, unit: str = "runs", stream=None, delay_s: float = 2.0, every_s: float = 5.0):
+        import sys
+
+        self.label, self.unit = label, unit
+        self.stream = stream or sys.stderr
+        self.delay_s, self.every_s = delay_s, every_s
+        self.t0 = time.perf_counter()
+        self.last = None
+
+    def __call__(self, done: int, total: int, detail: str = "") -> None:
+        now = time.perf_counter()
+        elapsed = now - self.t0
+        if elapsed < self.delay_s or (done < total and self.last is not None and now - self.last < self.every_s):
+            return
+        eta = f", about {elapsed * (total - done) / done:.0f} s left" if 0 < done < total else ""
+        extra = f"; {detail}" if detail else ""
+        print(f"{self.label}: {done}/{total} {self.unit}, {elapsed:.0f} s{eta}{extra}", file=self.stream, flush=True)
+        self.last = now
