@@ -59,6 +59,10 @@ STATUS = ((UnstableTuningError, "unstable"), (FollowingErrorFault, "following-er
           (DivergenceError, "divergence"), (EndPointError, "end-point"), (RunFault, "fault"))
 
 
+#: How long to try to reach a Dask scheduler, s.
+DASK_CONNECT_TIMEOUT_S = 10
+
+
 @dataclass(frozen=True)
 class GridAxis:
     """One ``--grid NAME=V1,V2,...``.
@@ -410,7 +414,7 @@ def _run_dask(tasks, address, workers, progress) -> list[dict]:
             client = Client(cluster)
         else:
             try:
-                client = Client(address, timeout="10s")
+                client = Client(address, timeout=f"{DASK_CONNECT_TIMEOUT_S}s")
             except (OSError, TimeoutError) as exc:
                 raise OptionError(f"--dask {address}: cannot reach the scheduler: {exc}") from None
         with client:

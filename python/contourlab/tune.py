@@ -1,9 +1,9 @@
 """Automatic RHC tuning: the horizon and weights with the least contour error over programs.
 
 :func:`tune` searches horizon N, Q, S, the lag weight L, R and the integral weight W with
-Optuna's CMA-ES sampler, started from the default tuning and seeded (the same programs,
-machine, seed and budget give the same result); the weights are searched on log scales, N is
-an integer. Each trial's tuning is judged in order of cost:
+Optuna's CMA-ES sampler, seeded (the same programs, machine, seed and budget give the same
+result). Every field is searched on a log scale (N as an integer) over a range whose centre,
+where CMA-ES starts, is the default tuning (with the integral weight suggested to users). Each trial's tuning is judged in order of cost:
 
 1. the linear closed-loop check (:func:`contourlab.tuning.stability`): a spectral radius at or
    above ``radius_limit`` is infeasible, not simulated;
@@ -15,12 +15,12 @@ an integer. Each trial's tuning is judged in order of cost:
 The objective is the chosen contour-error metric of the worst program (the max over the
 programs), mm. An infeasible trial scores :data:`INFEASIBLE_MM` times (1 + its spectral
 radius): worse than every feasible one, and the nearer to stable the better, which is all
-CMA-ES (a rank-based method) uses. The default tuning (with any fixed fields) is evaluated
-first and stands as the best until a trial beats it, so the result is never worse.
+CMA-ES (a rank-based method) uses. The base tuning (the default, with any fixed fields) is
+evaluated first and stands as the best until a trial beats it, so the result is never worse.
 
-Why CMA-ES: on the paper's mismatched circle, TPE found a 7x better tuning for some seeds and
-less than 2x for half of them (it locks onto one region early); CMA-ES from the default gave
-2.6x to 3.6x for every seed tried at 200 to 400 trials.
+Why CMA-ES: on the paper's mismatched circle (steady contour error), TPE found a 7x better
+tuning for some seeds and less than 2x for half of eight seeds at 300 trials (it locks onto
+one region early); CMA-ES gave 2x to 7x, nearly always over 2.8x.
 """
 
 from __future__ import annotations
@@ -33,15 +33,17 @@ from typing import Callable, Sequence
 
 from . import blas
 from . import tuning as stability_check
-from .controllers import SUGGESTED_INTEGRAL, ControllerError, ControllerSpec
+from .controllers import ControllerError, ControllerSpec
 from .errors import OptionError, RunFault
 from .metrics import Metrics
 
 #: ``--objective`` names and the metric each minimises, mm.
 OBJECTIVES = {"max": "contour_error_max_mm", "rms": "contour_error_rms_mm", "steady": "contour_error_max_steady_mm"}
 
-#: The search ranges: (low, high) of every searched field, all on log scales. Integral action
-#: is on in every trial (off, W = 0, has no place on a log scale; the lowest W barely acts).
+#: The search ranges: (low, high) of every searched field, all on log scales, each centred on
+#: the default (N = 20, Q = S = 1000, L = 100, R = 1) and W on SUGGESTED_INTEGRAL = 1e7: CMA-ES
+#: starts at the centre. Integral action is on in every trial (off, W = 0, has no place on a
+#: log scale; the lowest W barely acts).
 SEARCH_SPACE = {
     "horizon": (2, 200),  # control steps; integral action needs 2 at least
     "q": (1.0, 1e6),  # 1/mm^2
@@ -214,24 +216,6 @@ def _same_tuning(a: ControllerSpec, b: ControllerSpec) -> bool:
 #: The score of an infeasible trial, before the (1 + spectral radius) factor, mm: far above any
 #: contour error a feasible tuning has.
 INFEASIBLE_MM = 1e6
-
-#: CMA-ES's initial step, in natural-log units of every parameter.
-SIGMA0 = None
-
-
-def _start_point(base: ControllerSpec, searched) -> dict:
-    """CMA-ES's mean at the start: the base tuning, inside the search ranges; without integral
-    action, the integral weight suggested to users (stable on every preset)."""
-    x0 = {}
-    for key in searched:
-        lo, hi = SEARCH_SPACE[key]
-        value = base.effective(key)
-        if key == "integral" and value <= 0:
-            value = SUGGESTED_INTEGRAL
-        x0[key] = min(max(value, lo), hi)
-    x0["horizon"] = int(x0["horizon"]) if "horizon" in x0 else None
-    return {k: v for k, v in x0.items() if v is not None}
-
 
 def tune(
     planned: Sequence,
