@@ -19,7 +19,7 @@ the same inputs, BLAS held to one thread everywhere. Only ``wall_time_s`` differ
 run.
 
 A run that faults (unstable tuning, following error, divergence, end point) is a row too:
-``status`` says which, ``message`` what happened, its metrics are NaN, and its spectral
+``status`` says which, ``message`` what happened, its metrics are None, and its spectral
 radius is filled in (that is what a sweep across a stability boundary is for).
 """
 
@@ -48,7 +48,7 @@ LOG_NAMES = ("q", "s", "lag", "r", "integral")
 _FIXED_MACHINE_FIELDS = ("name", "axes", "description")
 _FIXED_AXIS_FIELDS = ("name",)
 
-#: The metrics columns of a row, in order (all NaN when the run faulted).
+#: The metrics columns of a row, in order (all None when the run faulted).
 METRIC_COLUMNS = ("contour_error_max_mm", "contour_error_rms_mm", "contour_error_max_steady_mm",
                   "tracking_error_max_mm", "command_max_v", "end_error_mm", "steps", "ts_s", "sim_time_s",
                   "unstable", "wall_time_s")
@@ -300,14 +300,14 @@ def run_task(task: SweepTask) -> dict:
     row["estimator"] = (spec.estimator or "foot") if rhc else None
     for key in ("feedforward", "horizon", "q", "s", "lag", "r", "integral"):
         value = spec.effective(key) if rhc else None
-        row[key] = float(value) if key in LOG_NAMES else value
+        row[key] = float(value) if key in LOG_NAMES and value is not None else value
     row["feed"] = task.feed
     row["spectral_radius"] = tuning.stability(machine, spec).radius if rhc else None
     try:
         run = simulate(plan(override_feed(task.program, task.feed), machine), spec, keep=False, force=task.force)
     except RunFault as exc:
         row["status"] = next(name for cls, name in STATUS if isinstance(exc, cls))
-        row.update({k: math.nan for k in METRIC_COLUMNS})
+        row.update({k: None for k in METRIC_COLUMNS})
         row["message"] = str(exc)
         return row
     metrics = run.metrics.to_dict()

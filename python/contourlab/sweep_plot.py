@@ -2,7 +2,7 @@
 generalised), or its curve over a one-parameter grid; one panel per program.
 
 Weights are drawn on log axes (cells are centred on the values, so an uneven grid keeps its
-spacing); runs that did not finish (unstable tuning, a fault) are hatched grey and named.
+spacing); runs that did not finish (unstable tuning, a fault) are grey and named.
 """
 
 from __future__ import annotations
@@ -147,9 +147,7 @@ def _heat_map(fig, ax, rows, gx, gy, metric, label, LogNorm):
     ye = _edges(ys, gy.log_scale and _numeric(gy))
     finite = z[np.isfinite(z) & (z > 0)]
     norm = LogNorm(vmin=finite.min(), vmax=finite.max()) if finite.size and finite.max() > finite.min() else None
-    # Cells that did not run: hatched grey under the colour mesh's transparent NaNs.
-    ax.pcolormesh(xe, ye, np.where(np.isfinite(z), np.nan, 0.0), cmap="Greys", vmin=0, vmax=4, hatch="//",
-                  shading="flat")
+    ax.set_facecolor("0.85")  # shows through the cells that did not run (masked)
     mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(z), cmap="viridis", norm=norm, shading="flat")
     fig.colorbar(mesh, ax=ax, label=label)
     for i, y in enumerate(ys):

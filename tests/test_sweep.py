@@ -1,0 +1,254 @@
+"""contourlab sweep: grids, rows equal to single runs made with simulate(), the same rows in
+this process, on a process pool and on a Dask LocalCluster, faults as rows, the outputs."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+
+from contourlab import sweep, tuning
+from contourlab.cli import main
+from contourlab.controllers import ControllerSpec
+from contourlab.errors import OptionError
+from contourlab.gcode import parse_file
+from contourlab.machine import Machine
+from contourlab.planner import plan
+from contourlab.simulation import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+CIRCLE = str(ROOT / "gcode" / "paper" / "circle.nc")
+LINE = str(ROOT / "gcode" / "paper" / "line.nc")
+MISMATCH = "paper-xy-mismatch"
+METRICS = [c for c in sweep.METRIC_COLUMNS if c != "wall_time_s"]
+
+
+def program(path):
+    return parse_file(path, start=(0.0, 0.0, 0.0))
+
+
+def grid(machine, *texts):
+    return [sweep.parse_grid(t, machine) for t in texts]
+
+
+def without_wall_time(rows):
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+# --- grids -------------------------------------------------------------------------------------
+
+
+def test_grid_names_and_types():
+    m = Machine.load(MISMATCH)
+    h, q, ff, est, feed, kv, ts = grid(m, "horizon=5,10", "q=1e2,1000", "feedforward=on,off", "estimator=foot,reference",
+                                       "feed=0.5,1", "y.kv=75,112.5", "machine.ts=0.001,0.0005")
+    assert (h.kind, h.values) == ("tuning", (5, 10)) and isinstance(h.values[0], int)
+    assert q.values == (100.0, 1000.0) and q.log_scale and not h.log_scale
+    assert ff.values == (True, False) and est.values == ("foot", "reference")
+    assert (feed.kind, feed.values) == ("feed", (0.5, 1.0))
+    assert (kv.kind, kv.axis, kv.field, kv.name) == ("axis", "Y", "kv", "y.kv")
+    assert (ts.kind, ts.field, ts.name) == ("machine", "ts", "machine.ts")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("q", "expected NAME=V1"),
+    ("q=", "at least one value"),
+    ("gain=1,2", "unknown name 'gain'"),
+    ("z.kv=1", "has no axis 'z'"),
+    ("y.speed=1", "unknown axis field 'speed'"),
+    ("machine.colour=1", "unknown machine field"),
+    ("horizon=5,7.5", "expected an integer"),
+    ("q=1,big", "expected a number"),
+    ("feedforward=yes", "on or off"),
+    ("estimator=best", "unknown estimator"),
+    ("feed=0,1", "factor > 0"),
+    ("q=1,1", "given twice"),
+])
+def test_bad_grids_name_the_grid(text, message):
+    with pytest.raises(OptionError) as info:
+        sweep.parse_grid(text, Machine.load(MISMATCH))
+    assert f"--grid {text}" in str(info.value) and message in str(info.value)
+
+
+def test_expand_is_every_combination_in_order():
+    m = Machine.load(MISMATCH)
+    g = grid(m, "q=100,1000", "y.kv=75,112.5", "feed=0.5,1")
+    tasks = sweep.expand([("line", program(LINE)), ("circle", program(CIRCLE))], m, ControllerSpec("rhc"), g)
+    assert len(tasks) == 2 * 2 * 2 * 2 and [t.index for t in tasks] == list(range(16))
+    assert [t.program_name for t in tasks[:8]] == ["line"] * 8
+    t = tasks[5]  # line, q=1000, y.kv=75, feed=1 (the last grid fastest)
+    assert (t.spec.q, t.machine.axis("Y").kv, t.machine.axis("X").kv, t.feed) == (1000.0, 75.0, 75.0, 1.0)
+    assert t.machine.axis("Y").design_kv == 112.5  # the controller's model is not what is swept
+    assert t.grid_values == (("y.kv", 75.0),)
+
+
+def test_expand_refuses_what_the_machine_or_the_core_refuses():
+    m = Machine.load(MISMATCH)
+    with pytest.raises(OptionError, match=r"--grid y.kv=-1.0"):
+        sweep.expand([("c", program(CIRCLE))], m, ControllerSpec("rhc"), grid(m, "y.kv=-1"))
+    with pytest.raises(OptionError, match="horizon=1, integral"):
+        sweep.expand([("c", program(CIRCLE))], m, ControllerSpec("rhc"), grid(m, "horizon=1", "integral=1e7"))
+    with pytest.raises(OptionError, match="not of 'p'"):
+        sweep.expand([("c", program(CIRCLE))], m, ControllerSpec("p"), grid(m, "q=1"))
+    with pytest.raises(OptionError, match="swept twice"):
+        sweep.expand([("c", program(CIRCLE))], m, ControllerSpec("rhc"), grid(m, "q=1", "q=2"))
+
+
+def test_feed_override_scales_feeds_only():
+    p = program(CIRCLE)
+    fast = sweep.override_feed(p, 0.5)
+    feed_moves = ~(p.feed != p.feed)
+    assert (fast.feed[feed_moves] == 0.5 * p.feed[feed_moves]).all()
+    assert (fast.end == p.end).all() and (fast.dwell == p.dwell).all()
+    assert sweep.override_feed(p, 1.0) is p
+
+
+# --- rows --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small_sweep():
+    m = Machine.load(MISMATCH)
+    g = grid(m, "q=100,1000", "y.kv=75,112.5", "feed=0.5,1")
+    tasks = sweep.expand([("circle", program(CIRCLE))], m, ControllerSpec("rhc"), g)
+    return m, g, tasks, sweep.tidy(sweep.run_sweep(tasks, workers=1), g)
+
+
+def test_rows_equal_single_runs_made_with_simulate(small_sweep):
+    machine, g, tasks, rows = small_sweep
+    assert len(rows) == 8 and list(rows[0]) == sweep.columns(g)
+    p = program(CIRCLE)
+    for row in rows:
+        # Made here from the row's own values, without the sweep's code.
+        m = machine.replace_axis("Y", kv=row["y.kv"])
+        scaled = dataclasses.replace(p, feed=p.feed * row["feed"])
+        spec = ControllerSpec("rhc", q=row["q"])
+        want = simulate(plan(scaled, m), spec, keep=False).metrics.to_dict()
+        assert row["status"] == "ok" and row["message"] == ""
+        assert {k: row[k] for k in METRICS} == {k: want[k] for k in METRICS}
+        assert row["spectral_radius"] == tuning.stability(m, spec).radius == want["spectral_radius"]
+        assert (row["horizon"], row["s"], row["lag"], row["r"]) == (20, 1000.0, 100.0, 1.0)
+
+
+def test_a_process_pool_gives_the_same_rows(small_sweep):
+    _, g, tasks, rows = small_sweep
+    pooled = sweep.tidy(sweep.run_sweep(tasks, workers=2), g)
+    assert without_wall_time(pooled) == without_wall_time(rows)
+
+
+def test_faults_are_rows_with_their_status():
+    m = Machine.load(MISMATCH)
+    g = grid(m, "r=0.001,100")
+    tasks = sweep.expand([("circle", program(CIRCLE))], m, ControllerSpec("rhc", horizon=80, q=1e5, s=1e5), g)
+    unstable, ok = sweep.tidy(sweep.run_sweep(tasks, workers=1), g)
+    assert unstable["status"] == "unstable" and unstable["spectral_radius"] >= tuning.STABILITY_LIMIT
+    assert "unstable" in unstable["message"] and all(unstable[k] is None for k in METRICS)
+    assert ok["status"] == "ok"
+    tight = m.replace_axis("X", ferror=0.01, min_ferror=0.01)
+    row = sweep.run_task(sweep.expand([("circle", program(CIRCLE))], tight, ControllerSpec("rhc"),
+                                      grid(tight, "q=1000"))[0])
+    assert row["status"] == "following-error"
+
+
+def test_other_controllers_have_no_tuning_columns():
+    m = Machine.load(MISMATCH)
+    g = grid(m, "y.kv=75,112.5")
+    rows = sweep.run_sweep(sweep.expand([("circle", program(CIRCLE))], m, ControllerSpec("p"), g), workers=1)
+    assert all(r["controller"] == "p" and r["q"] is None and r["spectral_radius"] is None for r in rows)
+    want = simulate(plan(program(CIRCLE), m.replace_axis("Y", kv=75.0)), ControllerSpec("p"), keep=False).metrics
+    assert rows[0]["contour_error_max_mm"] == want.contour_error_max_mm
+
+
+# --- the command: local pool against Dask, outputs ---------------------------------------------
+
+
+def read_csv(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_dask_local_cluster_equals_the_local_pool_row_for_row(tmp_path, capsys):
+    pytest.importorskip("distributed")  # the test extra installs it: CI runs this
+    argv = ["sweep", CIRCLE, LINE, "--machine", MISMATCH, "--grid", "q=100,1000", "--grid", "y.kv=75,112.5",
+            "--workers", "2"]
+    assert main(argv + ["--csv", str(tmp_path / "pool.csv")]) == 0
+    assert main(argv + ["--dask", "local", "--csv", str(tmp_path / "dask.csv")]) == 0
+    pool, dask = read_csv(tmp_path / "pool.csv"), read_csv(tmp_path / "dask.csv")
+    assert len(pool) == 8 and all(r["status"] == "ok" for r in pool)
+    assert without_wall_time(pool) == without_wall_time(dask)
+    assert "on Dask at local" in capsys.readouterr().err
+
+
+def test_csv_parquet_and_heat_map(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--grid", "q=100,1000", "--grid", "r=1,3", "--workers", "1",
+                 "--csv", f"{out}.csv", "--parquet", f"{out}.parquet", "--plot", f"{out}.png"]) == 0
+    printed = capsys.readouterr().out
+    assert "radius" in printed and printed.count(" ok ") == 4
+    rows = read_csv(f"{out}.csv")
+    assert len(rows) == 4 and list(rows[0]) == sweep.columns(grid(Machine.load(MISMATCH), "q=1", "r=1"))
+    assert [(float(r["q"]), float(r["r"])) for r in rows] == [(100, 1), (100, 3), (1000, 1), (1000, 3)]
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(f"{out}.parquet").to_pylist()
+    assert [t["contour_error_max_steady_mm"] for t in table] == [float(r["contour_error_max_steady_mm"]) for r in rows]
+    assert Path(f"{out}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_one_parameter_plot_and_faulted_cells(tmp_path):
+    from contourlab.sweep_plot import plot_sweep
+
+    m = Machine.load(MISMATCH)
+    g = grid(m, "r=0.001,100")
+    rows = sweep.tidy(sweep.run_sweep(sweep.expand([("c", program(CIRCLE))], m,
+                                                   ControllerSpec("rhc", horizon=80, q=1e5, s=1e5), g), workers=1), g)
+    plot_sweep(tmp_path / "one.png", rows, g)
+    g2 = grid(m, "r=0.001,100", "q=1e5,2e5")
+    rows2 = sweep.tidy(sweep.run_sweep(sweep.expand([("c", program(CIRCLE))], m,
+                                                    ControllerSpec("rhc", horizon=80, s=1e5), g2), workers=1), g2)
+    assert any(r["status"] != "ok" for r in rows2)
+    plot_sweep(tmp_path / "two.png", rows2, g2)
+    assert (tmp_path / "one.png").stat().st_size > 0 and (tmp_path / "two.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "--grid"),
+    (["--grid", "q=1,2", "--grid", "r=1,2", "--grid", "s=1,2", "--plot", "x.png"], "--plot"),
+    (["--grid", "q=1", "--csv", "/nonexistent/dir/x.csv"], "does not exist"),
+    (["--grid", "q=1", "--workers", "0"], "--workers"),
+    (["--grid", "gain=1"], "unknown name"),
+    (["--grid", "q=1", "--controller", "p"], "not of 'p'"),
+])
+def test_sweep_errors_are_one_line(argv, message, capsys):
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH] + argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and message in err
+
+
+def test_parquet_without_pyarrow_is_a_clear_error(monkeypatch, capsys):
+    monkeypatch.setattr(sweep, "parquet_available", lambda: False)
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--grid", "q=1", "--parquet", "x.parquet"]) == 2
+    assert "--parquet needs pyarrow" in capsys.readouterr().err
+
+
+def test_an_unreachable_scheduler_is_one_line(monkeypatch, capsys):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(sweep, "DASK_CONNECT_TIMEOUT_S", 1)
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--grid", "q=1", "--dask", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "cannot reach the scheduler" in err[-1]
+
+
+def test_tuning_file_applies_to_sweeps(tmp_path):
+    from contourlab.tuning_file import tuning_toml
+
+    path = tmp_path / "t.toml"
+    path.write_text(tuning_toml(ControllerSpec("rhc", horizon=10, lag=30.0)), encoding="utf-8")
+    out = tmp_path / "s.csv"
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--tuning", str(path), "--grid", "q=100", "--workers", "1",
+                 "--csv", str(out)]) == 0
+    (row,) = read_csv(out)
+    assert (row["horizon"], float(row["lag"]), float(row["q"])) == ("10", 30.0, 100.0)
