@@ -51,7 +51,7 @@ def test_tuned_is_stable_and_better_in_a_fresh_simulation(circle_result):
     # Twenty trials already halve the default's steady contour error on this machine.
     assert tuned.contour_error_max_steady_mm * 2 < default.contour_error_max_steady_mm
     assert circle_result.improvement > 2
-    assert tuned.command_max_v < circle_result.command_limit_v
+    assert tuned.command_max_v < min(circle_result.command_limits_v)
 
 
 def test_search_is_deterministic_for_a_seed():
@@ -105,12 +105,21 @@ def test_a_saturating_drive_is_at_its_limit():
     from contourlab import tune
 
     machine = Machine.load(MISMATCH)
-    tight = machine.replace_axis("X", command_limit=5.0).replace_axis("Y", command_limit=5.0)
-    assert tune.command_limit(tight) == 5.0
-    assert tune.command_limit(machine) == tune.DEFAULT_COMMAND_LIMIT_V
-    ev = tune.evaluate([planned(CIRCLE, tight)], ControllerSpec("rhc"))
+    assert tune.command_limits(machine) == (tune.DEFAULT_COMMAND_LIMIT_V,) * 2
+    assert tune.command_limits(machine, 3.0) == (3.0, 3.0)
+    peaks = simulate(planned(CIRCLE), ControllerSpec("rhc"), keep=True).command
+    x_peak, y_peak = abs(peaks).max(axis=0)
+    # Each axis against its own drive: a limit between the two peaks stops only that axis.
+    low, high = sorted((x_peak, y_peak))
+    weak = "X" if x_peak > y_peak else "Y"
+    limited = machine.replace_axis(weak, command_limit=(low + high) / 2)
+    assert tune.command_limits(limited)[machine.axis_names.index(weak)] == (low + high) / 2
+    ev = tune.evaluate([planned(CIRCLE, limited)], ControllerSpec("rhc"))
     # The drive clips the command to exactly its limit: the run is judged at the limit.
-    assert ev.verdict == "command-limit" and ev.metrics[0].command_max_v == 5.0
+    assert ev.verdict == "command-limit" and f"axis {weak}'s command" in ev.reason
+    other = "Y" if weak == "X" else "X"
+    roomy = machine.replace_axis(other, command_limit=(low + high) / 2)
+    assert tune.evaluate([planned(CIRCLE, roomy)], ControllerSpec("rhc")).feasible
 
 
 def test_a_following_error_fault_is_infeasible():
@@ -226,7 +235,8 @@ def test_tune_command_writes_json_and_a_tuning_file_that_runs(tmp_path, capsys):
     for key in ("horizon", "q", "s", "r", "lag", "integral", "spectral_radius", "contour_error_max_steady_mm",
                 "metrics", "default"):
         assert key in data
-    assert data["spectral_radius"] < tuning.STABILITY_LIMIT
+    assert data["spectral_radius"] < tuning.STABILITY_LIMIT and data["machine"] == MISMATCH
+    assert data["programs"] == [CIRCLE]
     assert data["default"]["contour_error_max_steady_mm"] > data["contour_error_max_steady_mm"]
     out = tmp_path / "run.json"
     assert main(["run", CIRCLE, "--machine", MISMATCH, "--tuning", str(toml), "--json", str(out)]) == 0

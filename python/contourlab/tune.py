@@ -35,7 +35,6 @@ from . import blas
 from . import tuning as stability_check
 from .controllers import ControllerError, ControllerSpec
 from .errors import OptionError, RunFault
-from .metrics import Metrics
 
 #: ``--objective`` names and the metric each minimises, mm.
 OBJECTIVES = {"max": "contour_error_max_mm", "rms": "contour_error_rms_mm", "steady": "contour_error_max_steady_mm"}
@@ -59,11 +58,19 @@ SEARCHED = tuple(SEARCH_SPACE)
 DEFAULT_COMMAND_LIMIT_V = 10.0
 
 
-def command_limit(machine) -> float:
-    """The drive's command limit that a tuning must stay below, V: the smallest of the axes'
-    ``command_limit`` where they have one, else :data:`DEFAULT_COMMAND_LIMIT_V`."""
-    limits = [a.command_limit for a in machine.axes if a.command_limit > 0]
-    return min(limits) if limits else DEFAULT_COMMAND_LIMIT_V
+def command_limits(machine, limit_v: float | None = None) -> tuple[float, ...]:
+    """Every axis's drive command limit that a tuning must stay below, V: ``limit_v`` where
+    given, else the axis's ``command_limit``, else :data:`DEFAULT_COMMAND_LIMIT_V`."""
+    if limit_v is not None:
+        return tuple(float(limit_v) for _ in machine.axes)
+    return tuple(a.command_limit if a.command_limit > 0 else DEFAULT_COMMAND_LIMIT_V for a in machine.axes)
+
+
+def describe_limits(machine, limits) -> str:
+    """``10 V``, or ``X 10 V, Y 5 V`` when the axes differ."""
+    if len(set(limits)) == 1:
+        return f"{limits[0]:g} V"
+    return ", ".join(f"{a} {v:g} V" for a, v in zip(machine.axis_names, limits))
 
 
 @dataclass
@@ -116,28 +123,38 @@ def evaluate(planned: Sequence, spec: ControllerSpec, *, objective: str = "stead
     radius_limit : float
         Largest spectral radius accepted (at most :data:`contourlab.tuning.STABILITY_LIMIT`).
     limit_v : float, optional
-        The command limit, V (default :func:`command_limit` of the machine).
+        The command limit of every axis, V (default: each axis's, :func:`command_limits`).
     """
+    import numpy as np
+
     from .simulation import simulate
 
     machine = planned[0].machine
-    limit_v = command_limit(machine) if limit_v is None else limit_v
+    limits = np.asarray(command_limits(machine, limit_v))
     check = stability_check.stability(machine, spec)
     ev = Evaluation(spec=spec, radius=check.radius)
     if not check.radius < radius_limit:
         ev.verdict, ev.reason = "unstable", f"spectral radius {check.radius:.4g} >= {radius_limit:g}"
         return ev
     for p in planned:
+        peak = np.zeros(machine.q)  # per axis, V: the metrics hold only the largest of all axes
+
+        def track(chunk, peak=peak):
+            np.maximum(peak, np.abs(chunk.command).max(axis=0, initial=0.0), out=peak)
+
         try:
-            metrics = simulate(p, spec, keep=False).metrics
+            metrics = simulate(p, spec, keep=False, on_chunk=track).metrics
         except RunFault as exc:
             ev.verdict, ev.reason = "fault", str(exc)
             return ev
         ev.metrics.append(metrics)
         # Saturation clips the command to the limit exactly, so a run that hit it shows it.
-        if metrics.command_max_v >= limit_v * (1.0 - 1e-9):
+        hit = np.flatnonzero(peak >= limits * (1.0 - 1e-9))
+        if hit.size:
+            i = int(hit[0])
             ev.verdict = "command-limit"
-            ev.reason = f"{metrics.program}: the command reached the drive's limit of {limit_v:g} V"
+            ev.reason = (f"{metrics.program}: axis {machine.axis_names[i]}'s command reached the drive's limit of "
+                         f"{limits[i]:g} V")
             return ev
     ev.objective = ev.worst(OBJECTIVES[objective])
     return ev
@@ -156,7 +173,12 @@ class TuneResult:
     trials : dict
         How many trials ended each way: ``ok``, ``unstable``, ``fault``, ``command-limit``,
         ``invalid`` (a combination the core refuses).
-    radius_limit, command_limit_v : float
+    radius_limit : float
+    command_limits_v : tuple of float
+        Every axis's command limit, V.
+    machine : str
+    programs : list of str
+        The programs' file names.
     wall_time_s : float
         Time of the whole search, s.
     """
@@ -168,8 +190,10 @@ class TuneResult:
     seed: int
     trials: dict
     radius_limit: float
-    command_limit_v: float
+    command_limits_v: tuple
     wall_time_s: float
+    machine: str = ""
+    programs: list = field(default_factory=list)
 
     @property
     def improvement(self) -> float:
@@ -200,9 +224,9 @@ class TuneResult:
         out = describe(self.best)
         out.update(objective=self.objective, objective_metric=OBJECTIVES[self.objective],
                    combined="max over the programs", improvement=self.improvement,
-                   machine=self.best.metrics[0].machine if self.best.metrics else None,
-                   programs=[m.program for m in self.best.metrics], budget=self.budget, seed=self.seed,
-                   trials=dict(self.trials), radius_limit=self.radius_limit, command_limit_v=self.command_limit_v,
+                   machine=self.machine, programs=list(self.programs), budget=self.budget, seed=self.seed,
+                   trials=dict(self.trials), radius_limit=self.radius_limit,
+                   command_limits_v=list(self.command_limits_v),
                    wall_time_s=self.wall_time_s, default=describe(self.default))
         return out
 
@@ -250,7 +274,7 @@ def tune(
     radius_limit : float
         Stability margin: the largest spectral radius accepted, in (0, STABILITY_LIMIT].
     limit_v : float, optional
-        The drive's command limit, V (default :func:`command_limit`).
+        The drive's command limit on every axis, V (default: each axis's, :func:`command_limits`).
     progress : callable(done, budget, last, best), optional
         Called after every trial with the trial's evaluation (None for a combination the core
         refuses) and the best so far.
@@ -280,7 +304,6 @@ def tune(
     base = base or ControllerSpec("rhc")
     if base.name != "rhc":
         raise OptionError(f"only the rhc controller has a tuning to search, not {base.name!r}")
-    limit_v = command_limit(planned[0].machine) if limit_v is None else limit_v
     searched = [k for k in SEARCHED if k not in fixed]
     if not searched:
         raise OptionError("every searched field is fixed: nothing to tune")
@@ -290,7 +313,10 @@ def tune(
                                       limit_v=limit_v)
         default, best, counts = _search(judge, base, searched, budget, seed, progress)
     return TuneResult(best=best, default=default, objective=objective, budget=budget, seed=seed, trials=counts,
-                      radius_limit=radius_limit, command_limit_v=limit_v, wall_time_s=time.perf_counter() - start)
+                      radius_limit=radius_limit,
+                      command_limits_v=command_limits(planned[0].machine, limit_v), wall_time_s=time.perf_counter() - start,
+                      machine=planned[0].machine.name,
+                      programs=[str(p.program.filename or "<program>") for p in planned])
 
 
 def _search(judge, base, searched, budget, seed, progress):

@@ -104,7 +104,8 @@ def main(args) -> int:
     start = parse_start(args.start)
     programs = [(name, parse_file(name, start=start, **program_kwargs(args))) for name in args.programs]
     tasks = sweep.expand(programs, machine, base, grid, force=args.force)
-    where = f"Dask at {args.dask}" if args.dask else ("this process" if (args.workers or 2) == 1 else "a local pool")
+    in_process = args.workers == 1 or len(tasks) <= 1
+    where = f"Dask at {args.dask}" if args.dask else ("this process" if in_process else "a local process pool")
     progress = sweep.ProgressLines("sweep")
     print(f"sweep: {len(tasks)} runs ({len(programs)} program(s) x {len(tasks) // len(programs)} grid points) "
           f"on {where}", file=sys.stderr)

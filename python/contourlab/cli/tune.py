@@ -60,7 +60,7 @@ def register(sub) -> None:
                    help="stability margin: the largest closed-loop spectral radius accepted "
                    "(default: %(default)s, the limit every run is checked against)")
     g.add_argument("--command-limit", type=float, default=None, metavar="V",
-                   help="the drive's command limit no run may reach, V (default: the machine's command_limit, "
+                   help="the drives' command limit no run may reach on any axis, V (default: each axis's command_limit, "
                    f"or {DEFAULT_COMMAND_LIMIT_V:g} V where it has none)")
     out = p.add_argument_group("outputs")
     out.add_argument("--json", metavar="FILE", help="write the tuning, its spectral radius and metrics (and the "
@@ -115,7 +115,7 @@ def main(args) -> int:
     from ..output import write_atomic, write_json
     from ..planner import plan
     from ..sweep import ProgressLines
-    from ..tune import OBJECTIVES, tune
+    from ..tune import OBJECTIVES, describe_limits, tune
     from ..tuning_file import tuning_toml
     from .common import parse_start
     from .program_options import program_kwargs
@@ -150,7 +150,7 @@ def main(args) -> int:
     print(f"tune  {len(planned)} program(s) on machine {machine.name!r}, objective {args.objective} ({metric}, the "
           f"worst program), {result.budget} trials, seed {result.seed}: {n['ok']} feasible, {n['unstable']} unstable "
           f"(radius >= {result.radius_limit:g}), {n['fault']} faulted, {n['command-limit']} at the "
-          f"{result.command_limit_v:g} V command limit, {n['invalid']} refused; {result.wall_time_s:.1f} s")
+          f"command limit ({describe_limits(machine, result.command_limits_v)}), {n['invalid']} refused; {result.wall_time_s:.1f} s")
     print(_table([("default", default), ("tuned", best)], args.objective, planned))
     if not best.feasible:
         raise RunFault(f"no tuning tried is feasible on machine {machine.name!r} (the default: {default.reason}); "
