@@ -183,8 +183,11 @@ class SweepTask:
         The row's place in the table.
     program_name : str
         The program as the user named it.
-    program : contourlab.program.Program
-        The parsed program, before the feed override.
+    program : contourlab.program.Program or None
+        The parsed program, before the feed override (None in the copy sent to a worker,
+        which has the program already: see :func:`run_sweep`).
+    program_key : int
+        Which of the sweep's programs it is (every row of a program shares one object).
     machine : Machine
         The machine with this row's machine and axis fields.
     spec : ControllerSpec
@@ -200,6 +203,7 @@ class SweepTask:
     index: int
     program_name: str
     program: object
+    program_key: int
     machine: Machine
     spec: ControllerSpec
     feed: float
@@ -236,7 +240,7 @@ def expand(programs: Sequence[tuple[str, object]], machine: Machine, base: Contr
                           f"not of {base.name!r}")
     tasks = []
     points = list(itertools.product(*(g.values for g in grid)))
-    for program_name, program in programs:
+    for key, (program_name, program) in enumerate(programs):
         for point in points:
             m, tuning, feed, shown = machine, {}, 1.0, []
             for g, value in zip(grid, point):
@@ -255,7 +259,8 @@ def expand(programs: Sequence[tuple[str, object]], machine: Machine, base: Contr
             except ControllerError as exc:
                 point_text = ", ".join(f"{k}={v}" for k, v in tuning.items())
                 raise OptionError(f"--grid {point_text}: {exc}") from None
-            tasks.append(SweepTask(index=len(tasks), program_name=program_name, program=program, machine=m,
+            tasks.append(SweepTask(index=len(tasks), program_name=program_name, program=program,
+                                   program_key=key, machine=m,
                                    spec=spec, feed=feed, grid_values=tuple(shown), force=force))
     return tasks
 
@@ -282,11 +287,11 @@ def columns(grid: Sequence[GridAxis]) -> list[str]:
             + list(METRIC_COLUMNS) + ["message"])
 
 
-def run_task(task: SweepTask) -> dict:
+def run_task(task: SweepTask, program=None) -> dict:
     """Plan and simulate one sweep task; its row (a run fault is a row with its status).
 
-    A pure function of the task: it runs the same in this process, a pool worker or a Dask
-    worker.
+    A pure function of the task (and its program, given here when the task travels without
+    it): it runs the same in this process, a pool worker or a Dask worker.
     """
     from . import tuning
     from .planner import plan
@@ -304,7 +309,8 @@ def run_task(task: SweepTask) -> dict:
     row["feed"] = task.feed
     row["spectral_radius"] = tuning.stability(machine, spec).radius if rhc else None
     try:
-        run = simulate(plan(override_feed(task.program, task.feed), machine), spec, keep=False, force=task.force)
+        program = task.program if program is None else program
+        run = simulate(plan(override_feed(program, task.feed), machine), spec, keep=False, force=task.force)
     except RunFault as exc:
         row["status"] = next(name for cls, name in STATUS if isinstance(exc, cls))
         row.update({k: None for k in METRIC_COLUMNS})
@@ -336,8 +342,28 @@ def _environment(changes: dict):
                 os.environ[k] = v
 
 
-def _init_worker() -> None:
-    blas.single_threaded()  # the environment already holds a fresh BLAS to one thread
+#: A pool worker's programs, by program key: sent once, when the worker starts.
+_WORKER_PROGRAMS: dict = {}
+
+
+def _init_worker(programs: dict) -> None:
+    # The environment already holds a fresh BLAS to one thread; threadpoolctl makes sure.
+    blas.single_threaded()
+    _WORKER_PROGRAMS.update(programs)
+
+
+def _run_in_worker(task: SweepTask) -> dict:
+    return run_task(task, _WORKER_PROGRAMS[task.program_key])
+
+
+def _programs_and_light_tasks(tasks):
+    """The distinct programs by key, and the tasks without their program: a grid of thousands
+    of points on a program of millions of blocks sends the program once per worker, not once
+    per row."""
+    programs = {}
+    for t in tasks:
+        programs.setdefault(t.program_key, t.program)
+    return programs, [dataclasses.replace(t, program=None) for t in tasks]
 
 
 def run_sweep(tasks: Sequence[SweepTask], *, dask: str | None = None, workers: int | None = None,
@@ -387,9 +413,11 @@ def _run_pool(tasks, workers, progress) -> list[dict]:
     # inherit this process's BLAS threads), and no threads of the parent copied mid-state.
     context = multiprocessing.get_context("spawn")
     rows = [None] * len(tasks)
+    programs, light = _programs_and_light_tasks(tasks)
     with _environment(blas.SINGLE_THREAD_ENV), concurrent.futures.ProcessPoolExecutor(
-            max_workers=min(workers, len(tasks)), mp_context=context, initializer=_init_worker) as pool:
-        futures = {pool.submit(run_task, task): task.index for task in tasks}
+            max_workers=min(workers, len(tasks)), mp_context=context, initializer=_init_worker,
+            initargs=(programs,)) as pool:
+        futures = {pool.submit(_run_in_worker, task): task.index for task in light}
         for done, future in enumerate(concurrent.futures.as_completed(futures), 1):
             rows[futures[future]] = future.result()
             if progress:
@@ -418,8 +446,10 @@ def _run_dask(tasks, address, workers, progress) -> list[dict]:
             except (OSError, TimeoutError) as exc:
                 raise OptionError(f"--dask {address}: cannot reach the scheduler: {exc}") from None
         with client:
-            futures = client.map(run_task, tasks, pure=False)
-            index = {f.key: t.index for f, t in zip(futures, tasks)}
+            programs, light = _programs_and_light_tasks(tasks)
+            shared = {k: client.scatter(p, broadcast=True) for k, p in programs.items()}
+            futures = client.map(run_task, light, [shared[t.program_key] for t in light], pure=False)
+            index = {f.key: t.index for f, t in zip(futures, light)}
             rows = [None] * len(tasks)
             for done, future in enumerate(as_completed(futures), 1):
                 rows[index[future.key]] = future.result()
