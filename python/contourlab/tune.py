@@ -20,7 +20,7 @@ evaluated first and stands as the best until a trial beats it, so the result is 
 
 Why CMA-ES: on the paper's mismatched circle (steady contour error), TPE found a 7x better
 tuning for some seeds and less than 2x for half of eight seeds at 300 trials (it locks onto
-one region early); CMA-ES gave 2x to 7x, nearly always over 2.8x.
+one region early); CMA-ES gave 2.04x to 2.9x for every seed (see :data:`POPULATION`).
 """
 
 from __future__ import annotations
@@ -237,6 +237,12 @@ def _same_tuning(a: ControllerSpec, b: ControllerSpec) -> bool:
     return (a.estimator or "foot") == (b.estimator or "foot") and all(a.effective(k) == b.effective(k) for k in keys)
 
 
+#: CMA-ES's population, trials a generation: 14 rather than its default of 9 for six
+#: parameters explores more widely before it narrows. Over seeds 0-7 at 300 trials on the
+#: paper's mismatched circle (steady contour error), the worst seed gave 2.04x the default's
+#: with 14, 1.96x with 9; the median 2.5x and 2.1x.
+POPULATION = 14
+
 #: The score of an infeasible trial, before the (1 + spectral radius) factor, mm: far above any
 #: contour error a feasible tuning has.
 INFEASIBLE_MM = 1e6
@@ -359,7 +365,7 @@ def _search(judge, base, searched, budget, seed, progress):
     with warnings.catch_warnings():
         # Optuna warns when a parameter falls back to independent sampling: none does here.
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        sampler = optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+        sampler = optuna.samplers.CmaEsSampler(seed=seed, popsize=POPULATION, warn_independent_sampling=False)
         study = optuna.create_study(direction="minimize", sampler=sampler)
         study.optimize(score, n_trials=budget, gc_after_trial=False)
     return default, best, counts
