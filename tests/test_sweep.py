@@ -171,7 +171,6 @@ def read_csv(path):
 
 
 def test_dask_local_cluster_equals_the_local_pool_row_for_row(tmp_path, capsys):
-    pytest.importorskip("distributed")  # the test extra installs it: CI runs this
     argv = ["sweep", CIRCLE, LINE, "--machine", MISMATCH, "--grid", "q=100,1000", "--grid", "y.kv=75,112.5",
             "--workers", "2"]
     assert main(argv + ["--csv", str(tmp_path / "pool.csv")]) == 0
@@ -235,7 +234,6 @@ def test_parquet_without_pyarrow_is_a_clear_error(monkeypatch, capsys):
 
 
 def test_an_unreachable_scheduler_is_one_line(monkeypatch, capsys):
-    pytest.importorskip("distributed")
     monkeypatch.setattr(sweep, "DASK_CONNECT_TIMEOUT_S", 1)
     assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--grid", "q=1", "--dask", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

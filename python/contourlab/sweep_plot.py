@@ -155,7 +155,7 @@ def _heat_map(fig, ax, rows, gx, gy, metric, label, LogNorm):
             cx = math.sqrt(xe[j] * xe[j + 1]) if gx.log_scale and _numeric(gx) else (xe[j] + xe[j + 1]) / 2
             cy = math.sqrt(ye[i] * ye[i + 1]) if gy.log_scale and _numeric(gy) else (ye[i] + ye[i + 1]) / 2
             if np.isfinite(z[i, j]):
-                text = f"{z[i, j]:.2g}"
+                text = f"{z[i, j]:.3g}"
                 r, g, b, _ = mesh.cmap(mesh.norm(z[i, j]))
                 color = "black" if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else "white"  # legible on the cell
             else:
