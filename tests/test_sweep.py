@@ -12,7 +12,7 @@ import pytest
 
 from contourlab import sweep, tuning
 from contourlab.cli import main
-from contourlab.controllers import ControllerSpec
+from contourlab.controllers import RHC_DEFAULTS, ControllerSpec
 from contourlab.errors import OptionError
 from contourlab.gcode import parse_file
 from contourlab.machine import Machine
@@ -130,7 +130,8 @@ def test_rows_equal_single_runs_made_with_simulate(small_sweep):
         assert row["status"] == "ok" and row["message"] == ""
         assert {k: row[k] for k in METRICS} == {k: want[k] for k in METRICS}
         assert row["spectral_radius"] == tuning.stability(m, spec).radius == want["spectral_radius"]
-        assert (row["horizon"], row["s"], row["lag"], row["r"]) == (20, 1000.0, 100.0, 1.0)
+        d = RHC_DEFAULTS
+        assert (row["horizon"], row["s"], row["lag"], row["r"]) == (d.horizon, d.s, d.lag, d.r)
 
 
 def test_a_process_pool_gives_the_same_rows(small_sweep):
@@ -250,3 +251,10 @@ def test_tuning_file_applies_to_sweeps(tmp_path):
                  "--csv", str(out)]) == 0
     (row,) = read_csv(out)
     assert (row["horizon"], float(row["lag"]), float(row["q"])) == ("10", 30.0, 100.0)
+
+
+def test_outputs_that_are_inputs_or_unknown_figures_are_refused(capsys):
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--grid", "q=1", "--csv", CIRCLE]) == 2
+    assert "input file" in capsys.readouterr().err
+    assert main(["sweep", CIRCLE, "--machine", MISMATCH, "--grid", "q=1,2", "--plot", "fig.gif"]) == 2
+    assert "--plot fig.gif" in capsys.readouterr().err

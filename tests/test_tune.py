@@ -256,3 +256,16 @@ def test_tune_command_errors_are_one_line(argv, message, capsys):
     assert main(["tune", CIRCLE, "--machine", MISMATCH] + argv) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and message in err
+
+
+def test_outputs_that_are_inputs_are_refused_before_the_search(capsys):
+    assert main(["tune", CIRCLE, "--machine", MISMATCH, "--toml", CIRCLE]) == 2
+    assert "input file" in capsys.readouterr().err
+
+
+def test_a_program_without_feed_moves_has_no_steady_error_to_tune(tmp_path, capsys):
+    path = tmp_path / "rapids.nc"
+    path.write_text("G21 G90\nG0 X10 Y5\nG0 X0 Y0\nM2\n", encoding="utf-8")
+    assert main(["tune", str(path), "--machine", MISMATCH, "--budget", "2"]) == 2
+    assert "no feed move" in capsys.readouterr().err
+    assert main(["tune", str(path), "--machine", MISMATCH, "--budget", "2", "--objective", "max"]) == 0

@@ -60,7 +60,7 @@ def _positions(g):
 
 
 def plot_sweep(path, rows: Sequence[dict], grid, metric: str = "contour_error_max_steady_mm") -> None:
-    """Write the sweep's figure as PNG (atomically).
+    """Write the sweep's figure (atomically), PNG, SVG or PDF by the file's extension.
 
     Parameters
     ----------
@@ -78,7 +78,7 @@ def plot_sweep(path, rows: Sequence[dict], grid, metric: str = "contour_error_ma
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
 
-    from .output import write_atomic
+    from .output import figure_format, write_atomic
 
     check_plottable(grid)
     axes_shown = varying(grid)
@@ -97,7 +97,7 @@ def plot_sweep(path, rows: Sequence[dict], grid, metric: str = "contour_error_ma
     if fixed:
         fig.suptitle(", ".join(fixed), fontsize=9)
     fig.tight_layout()
-    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format=figure_format(path)))
     plt.close(fig)
 
 

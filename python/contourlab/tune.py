@@ -31,25 +31,29 @@ import warnings
 from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
+import numpy as np
+
 from . import blas
 from . import tuning as stability_check
-from .controllers import ControllerError, ControllerSpec
+from .controllers import RHC_DEFAULTS, SUGGESTED_INTEGRAL, ControllerError, ControllerSpec
 from .errors import OptionError, RunFault
+from .program import ARC_CCW, ARC_CW, LINE
 
 #: ``--objective`` names and the metric each minimises, mm.
 OBJECTIVES = {"max": "contour_error_max_mm", "rms": "contour_error_rms_mm", "steady": "contour_error_max_steady_mm"}
 
-#: The search ranges: (low, high) of every searched field, all on log scales, each centred on
-#: the default (N = 20, Q = S = 1000, L = 100, R = 1) and W on SUGGESTED_INTEGRAL = 1e7: CMA-ES
-#: starts at the centre. Integral action is on in every trial (off, W = 0, has no place on a
-#: log scale; the lowest W barely acts).
+#: The search ranges: (low, high) of every searched field, all on log scales, each centred
+#: (geometrically) on the core's default, W on SUGGESTED_INTEGRAL: CMA-ES starts at the centre.
+#: Q, S, R and W span six decades, L eight (the paper's RHC has none), N from 2 (integral action
+#: needs 2 at least) to N_default^2 / 2. Integral action is on in every trial (off, W = 0, has
+#: no place on a log scale; the lowest W barely acts).
 SEARCH_SPACE = {
-    "horizon": (2, 200),  # control steps; integral action needs 2 at least
-    "q": (1.0, 1e6),  # 1/mm^2
-    "s": (1.0, 1e6),  # 1/mm^2
-    "lag": (1e-2, 1e6),  # 1/mm^2
-    "r": (1e-3, 1e3),  # 1/V^2
-    "integral": (1e4, 1e10),  # 1/(mm^2 s^2)
+    "horizon": (2, RHC_DEFAULTS.horizon**2 // 2),  # control steps
+    "q": (RHC_DEFAULTS.q * 1e-3, RHC_DEFAULTS.q * 1e3),  # 1/mm^2
+    "s": (RHC_DEFAULTS.s * 1e-3, RHC_DEFAULTS.s * 1e3),  # 1/mm^2
+    "lag": (RHC_DEFAULTS.lag * 1e-4, RHC_DEFAULTS.lag * 1e4),  # 1/mm^2
+    "r": (RHC_DEFAULTS.r * 1e-3, RHC_DEFAULTS.r * 1e3),  # 1/V^2
+    "integral": (SUGGESTED_INTEGRAL * 1e-3, SUGGESTED_INTEGRAL * 1e3),  # 1/(mm^2 s^2)
 }
 SEARCHED = tuple(SEARCH_SPACE)
 
@@ -125,8 +129,6 @@ def evaluate(planned: Sequence, spec: ControllerSpec, *, objective: str = "stead
     limit_v : float, optional
         The command limit of every axis, V (default: each axis's, :func:`command_limits`).
     """
-    import numpy as np
-
     from .simulation import simulate
 
     machine = planned[0].machine
@@ -307,6 +309,11 @@ def tune(
         raise OptionError("give at least one program to tune on")
     if len({p.machine for p in planned}) != 1:
         raise OptionError("every program must be planned on the same machine")
+    if objective != "max":
+        for p in planned:
+            if not np.isin(p.program.motion, (LINE, ARC_CW, ARC_CCW)).any():
+                raise OptionError(f"{p.program.filename or 'a program'} has no feed move (G1-G3), so no {objective} "
+                                  "contour error to minimise: choose --objective max")
     base = base or ControllerSpec("rhc")
     if base.name != "rhc":
         raise OptionError(f"only the rhc controller has a tuning to search, not {base.name!r}")

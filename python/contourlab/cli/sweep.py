@@ -61,7 +61,7 @@ def register(sub) -> None:
     out = p.add_argument_group("outputs")
     out.add_argument("--csv", metavar="FILE", help="write the table as CSV")
     out.add_argument("--parquet", metavar="FILE", help="write the table as Parquet (needs pyarrow)")
-    out.add_argument("--plot", metavar="FILE.png",
+    out.add_argument("--plot", metavar="FILE.png|.svg|.pdf",
                      help="heat map of --metric over a two-parameter grid (a curve for one), a panel per program")
     out.add_argument("--metric", choices=METRICS, default="steady",
                      help="what the table's summary and --plot show (default: %(default)s)")
@@ -69,16 +69,19 @@ def register(sub) -> None:
 
 
 def _check_outputs(args) -> None:
+    """Refuse, before the sweep, an output that cannot be written or would overwrite an input,
+    and a figure format that is not known."""
     from pathlib import Path
 
-    for opt in ("csv", "parquet", "plot"):
-        value = getattr(args, opt)
-        if value:
-            parent = Path(value).parent
-            if not parent.is_dir():
-                raise OptionError(f"--{opt} {value}: directory {str(parent)!r} does not exist")
-            if Path(value).is_dir():
-                raise OptionError(f"--{opt} {value}: is a directory")
+    from ..output import check_outputs, figure_format
+
+    inputs = list(args.programs) + [f for f in (args.machine, args.tuning) if f and Path(f).is_file()]
+    check_outputs({"--csv": args.csv, "--parquet": args.parquet, "--plot": args.plot}, inputs)
+    if args.plot:
+        try:
+            figure_format(args.plot)
+        except ValueError as exc:
+            raise OptionError(f"--plot {args.plot}: {exc}") from None
 
 
 def main(args) -> int:

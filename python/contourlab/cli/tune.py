@@ -96,16 +96,13 @@ def parse_fixed(items) -> dict:
 
 
 def _check_outputs(args) -> None:
+    """Refuse, before the search, an output that cannot be written or would overwrite an input."""
     from pathlib import Path
 
-    for opt in ("json", "toml"):
-        value = getattr(args, opt)
-        if value:
-            parent = Path(value).parent
-            if not parent.is_dir():
-                raise OptionError(f"--{opt} {value}: directory {str(parent)!r} does not exist")
-            if Path(value).is_dir():
-                raise OptionError(f"--{opt} {value}: is a directory")
+    from ..output import check_outputs
+
+    inputs = list(args.programs) + ([args.machine] if Path(args.machine).is_file() else [])
+    check_outputs({"--json": args.json, "--toml": args.toml}, inputs)
 
 
 def main(args) -> int:
