@@ -269,3 +269,18 @@ def test_a_program_without_feed_moves_has_no_steady_error_to_tune(tmp_path, caps
     assert main(["tune", str(path), "--machine", MISMATCH, "--budget", "2"]) == 2
     assert "no feed move" in capsys.readouterr().err
     assert main(["tune", str(path), "--machine", MISMATCH, "--budget", "2", "--objective", "max"]) == 0
+
+
+def test_compare_applies_the_tuning_file_to_its_rhc_runs(tmp_path):
+    from contourlab.tuning_file import tuning_toml
+
+    spec = ControllerSpec("rhc", horizon=12, q=800.0, lag=200.0, integral=1e7)
+    path = tmp_path / "t.toml"
+    path.write_text(tuning_toml(spec), encoding="utf-8")
+    out = tmp_path / "c.json"
+    assert main(["compare", CIRCLE, "--machine", MISMATCH, "--controllers", "p,rhc", "--tuning", str(path),
+                 "--json", str(out)]) == 0
+    p_run, rhc_run = json.loads(out.read_text())
+    assert p_run["controller"] == "p"
+    want = simulate(planned(CIRCLE), spec, keep=False).metrics
+    assert rhc_run["contour_error_max_mm"] == want.contour_error_max_mm
