@@ -292,8 +292,14 @@ def run_task(task: SweepTask, program=None) -> dict:
     """Plan and simulate one sweep task; its row (a run fault is a row with its status).
 
     A pure function of the task (and its program, given here when the task travels without
-    it): it runs the same in this process, a pool worker or a Dask worker.
+    it): it runs the same in this process, a pool worker or a Dask worker, BLAS held to one
+    thread in each.
     """
+    with blas.single_threaded():
+        return _run_task(task, program)
+
+
+def _run_task(task: SweepTask, program) -> dict:
     from . import tuning
     from .planner import plan
     from .simulation import simulate
@@ -348,8 +354,6 @@ _WORKER_PROGRAMS: dict = {}
 
 
 def _init_worker(programs: dict) -> None:
-    # The environment already holds a fresh BLAS to one thread; threadpoolctl makes sure.
-    blas.single_threaded()
     _WORKER_PROGRAMS.update(programs)
 
 
@@ -396,11 +400,10 @@ def run_sweep(tasks: Sequence[SweepTask], *, dask: str | None = None, workers: i
         rows = _run_dask(tasks, dask, workers, progress)
     elif workers == 1 or len(tasks) <= 1:
         rows = []
-        with blas.single_threaded():
-            for task in tasks:
-                rows.append(run_task(task))
-                if progress:
-                    progress(len(rows), len(tasks))
+        for task in tasks:
+            rows.append(run_task(task))
+            if progress:
+                progress(len(rows), len(tasks))
     else:
         rows = _run_pool(tasks, workers, progress)
     return rows
