@@ -18,9 +18,10 @@ radius): worse than every feasible one, and the nearer to stable the better, whi
 CMA-ES (a rank-based method) uses. The base tuning (the default, with any fixed fields) is
 evaluated first and stands as the best until a trial beats it, so the result is never worse.
 
-Why CMA-ES: on the paper's mismatched circle (steady contour error), TPE found a 7x better
-tuning for some seeds and less than 2x for half of eight seeds at 300 trials (it locks onto
-one region early); CMA-ES gave 2.04x to 2.9x for every seed (see :data:`POPULATION`).
+Why CMA-ES: on the paper's mismatched circle (steady contour error, against a default with
+L = 100), TPE found a 7x better tuning for some seeds and less than 2x for half of eight seeds
+at 300 trials (it locks onto one region early); CMA-ES gave 2.04x to 2.9x for every seed (see
+:data:`POPULATION`).
 """
 
 from __future__ import annotations
@@ -241,8 +242,9 @@ def _same_tuning(a: ControllerSpec, b: ControllerSpec) -> bool:
 
 #: CMA-ES's population, trials a generation: 14 rather than its default of 9 for six
 #: parameters explores more widely before it narrows. Over seeds 0-7 at 300 trials on the
-#: paper's mismatched circle (steady contour error), the worst seed gave 2.04x the default's
-#: with 14, 1.96x with 9; the median 2.5x and 2.1x.
+#: paper's mismatched circle (steady contour error) against a default tuning with L = 100,
+#: the worst seed gave 2.04x with 14, 1.96x with 9 (medians 2.5x, 2.1x); against the current
+#: default (L = 300, twice that steady error) 3.7x to 5.6x with 14.
 POPULATION = 14
 
 #: The score of an infeasible trial, before the (1 + spectral radius) factor, mm: far above any
