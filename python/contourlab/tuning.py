@@ -42,7 +42,8 @@ def _settings(settings) -> "_core.RhcSettings":
 
 
 def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
-    """The machine's plants discretised exactly under zero-order hold over one period.
+    """The machine's plants discretised exactly under zero-order hold over one period
+    (computed once per machine: every tangent of every check shares it; copies returned).
 
     Returns
     -------
@@ -52,6 +53,13 @@ def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
     Gamma : (3q, q) ndarray
         Input matrix, per volt of velocity command.
     """
+    phi, gam = _true_plant(machine)
+    return phi.copy(), gam.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
+    """The discretisation itself (see true_plant)."""
     q = machine.q
     n = 3 * q
     a_c = np.zeros((n, n))
