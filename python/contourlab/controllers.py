@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from . import _core
 from .errors import UserError
@@ -68,8 +68,9 @@ class ControllerSpec:
     feedforward : bool or None
         RHC base loop: P plus velocity feedforward (True) or P alone (False, the paper's).
 
-    None means the core's default (:data:`RHC_DEFAULTS`). Tuning given for a controller
-    that has none (``p``, ``pff``, ``ccc``) is an error.
+    None means the machine's own tuning where it has one (its ``[rhc]`` table), else the
+    core's default (:data:`RHC_DEFAULTS`). Tuning given for a controller that has none (``p``,
+    ``pff``, ``ccc``) is an error.
     """
 
     name: str = "p"
@@ -109,15 +110,18 @@ class ControllerSpec:
         """Name in tables and recordings: ``rhc-foot`` style for rhc, the name otherwise."""
         return f"{self.name}-{self.estimator or 'foot'}" if self.name == "rhc" else self.name
 
-    def rhc_settings(self) -> "_core.RhcSettings":
-        """The core's settings for this spec, validated.
+    def rhc_settings(self, machine=None) -> "_core.RhcSettings":
+        """The core's settings for this spec on a machine, validated: the spec's fields, the
+        machine's own tuning (:attr:`~contourlab.machine.Machine.rhc_tuning`) for those it
+        leaves None, the core's defaults for the rest.
 
         Raises
         ------
         ControllerError
             A value the core refuses, with its message (naming the setting and its range).
         """
-        kwargs = {k: getattr(self, k) for k in TUNING_FIELDS if getattr(self, k) is not None}
+        kwargs = dict(machine.rhc_tuning) if machine is not None else {}
+        kwargs.update({k: getattr(self, k) for k in TUNING_FIELDS if getattr(self, k) is not None})
         if self.estimator is not None:
             kwargs["estimator"] = self.estimator
         for k in ("q", "s", "lag", "r", "integral"):
@@ -137,21 +141,35 @@ class ControllerSpec:
             raise ControllerError(message) from None
         return settings
 
-    def effective(self, key: str):
-        """A tuning value as the run uses it: the spec's, or the core's default."""
+    def resolved(self, machine=None) -> "ControllerSpec":
+        """The same spec with every tuning field written out as a run on ``machine`` uses it."""
+        if self.name != "rhc":
+            return self
+        st = self.rhc_settings(machine)
+        return replace(self, estimator=self.estimator or st.estimator,
+                       **{k: getattr(st, k) for k in TUNING_FIELDS})
+
+    def effective(self, key: str, machine=None):
+        """A tuning value as a run on ``machine`` uses it: the spec's, the machine's, or the
+        core's default."""
         value = getattr(self, key)
-        return getattr(RHC_DEFAULTS, key) if value is None else value
+        if value is not None:
+            return value
+        if machine is not None and key in machine.rhc_tuning:
+            return machine.rhc_tuning[key]
+        return getattr(RHC_DEFAULTS, key)
 
 
-def make_controller(spec: ControllerSpec) -> _core.Controller:
-    """The C++ controller for a spec."""
+def make_controller(spec: ControllerSpec, machine=None) -> _core.Controller:
+    """The C++ controller for a spec on a machine (whose own rhc tuning fills what the spec
+    leaves to the default)."""
     if spec.name == "p":
         return _core.PController()
     if spec.name == "pff":
         return _core.FeedforwardController()
     if spec.name == "ccc":
         return _core.CrossCoupledController(CCC_DEFAULTS)
-    return _core.RhcController(spec.rhc_settings())
+    return _core.RhcController(spec.rhc_settings(machine))
 
 
 def is_finite_number(value) -> bool:

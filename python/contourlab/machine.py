@@ -158,6 +158,10 @@ class Machine:
     end_tolerance : float or None
         How far from the program's end point the tool may stand once the run has settled, mm;
         farther is a failed run. None (the default): :attr:`settled_tolerance`.
+    rhc : tuple of (str, value) pairs
+        The contouring controller's tuning that suits this machine (the file's ``[rhc]`` table:
+        horizon, q, s, lag, r, integral, feedforward), used where a run's tuning leaves a field
+        to the default: the core's defaults, then these, then a tuning file and the flags.
     """
 
     name: str
@@ -170,6 +174,7 @@ class Machine:
     profile: str = "trapezoid"
     seed: int = 0
     end_tolerance: Optional[float] = None
+    rhc: tuple = ()
     description: str = ""
 
     def __post_init__(self):
@@ -180,6 +185,11 @@ class Machine:
         """What is valid but likely not meant (a coarsely sampled P loop); the planner passes
         these on with the program's own warnings."""
         return _machine_checks.check_machine(self)[1]
+
+    @property
+    def rhc_tuning(self) -> dict:
+        """The machine's own rhc tuning (``[rhc]`` table), as ControllerSpec fields."""
+        return dict(self.rhc)
 
     @property
     def settled_tolerance(self) -> float:
@@ -305,9 +315,17 @@ class Machine:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise MachineError(f"{source}: invalid TOML: {exc}") from None
-        unknown = set(data) - {"machine", "axes", "axis_defaults"}
+        unknown = set(data) - {"machine", "axes", "axis_defaults", "rhc"}
         if unknown:
-            raise MachineError(f"{source}: unknown table(s) {sorted(unknown)}; expected [machine], [axis_defaults], [axes.<letter>]")
+            raise MachineError(f"{source}: unknown table(s) {sorted(unknown)}; expected [machine], [axis_defaults], "
+                               "[axes.<letter>], [rhc]")
+        rhc_table = data.get("rhc", {})
+        if not isinstance(rhc_table, dict):
+            raise MachineError(f"{source}: [rhc] must be a table")
+        from .tuning_file import FIELDS as TUNING_TABLE_FIELDS, tuning_table
+
+        machine_tuning = tuning_table(rhc_table, source, MachineError,
+                                      fields=tuple(f for f in TUNING_TABLE_FIELDS if f != "estimator"))
         top = data.get("machine", {})
         defaults = data.get("axis_defaults", {})
         axes_tables = data.get("axes")
@@ -318,10 +336,13 @@ class Machine:
         machine_fields = {f.name: f for f in fields(Machine)} | {}
         kwargs = {}
         for key, value in top.items():
-            if key not in machine_fields or key in ("axes",):
-                raise MachineError(f"{source}: [machine] has unknown field {key!r}; fields: {', '.join(sorted(k for k in machine_fields if k != 'axes'))}")
+            if key not in machine_fields or key in ("axes", "rhc"):
+                raise MachineError(f"{source}: [machine] has unknown field {key!r}; fields: "
+                                   f"{', '.join(sorted(k for k in machine_fields if k not in ('axes', 'rhc')))}")
             kwargs[key] = _coerce(value, machine_fields[key], f"{source}: machine.{key}")
         kwargs.setdefault("name", name)
+        if machine_tuning:
+            kwargs["rhc"] = tuple(sorted(machine_tuning.items()))
         axis_fields = {f.name: f for f in fields(Axis)}
         axes = []
         for letter, table in axes_tables.items():

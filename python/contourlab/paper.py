@@ -87,7 +87,7 @@ class PaperRun:
         d.update(experiment=self.experiment, program=f"paper/{self.program}.nc", machine=self.machine,
                  label=self.label, controller=self.spec.name, estimator=self.run.metrics.estimator)
         if self.spec.name == "rhc":
-            st = self.spec.rhc_settings()
+            st = self.spec.rhc_settings(Machine.preset(self.machine))
             d.update(horizon=st.horizon, q=st.q, s=st.s, lag=st.lag, r=st.r, integral=st.integral,
                      feedforward=st.feedforward)
         return d

@@ -197,7 +197,7 @@ def simulate(
     program = planned.program
     check = _check_stability(machine, spec, force)
     start = program.start[0] if len(program) else np.zeros(3)
-    sim = _core.Simulation(machine.to_core(), planned.path, make_controller(spec), np.asarray(start, dtype=float))
+    sim = _core.Simulation(machine.to_core(), planned.path, make_controller(spec, machine), np.asarray(start, dtype=float))
     coords = machine.path_coordinates
     sim.reset(np.array([start[c] if c >= 0 else 0.0 for c in coords], dtype=float), 0, 0.0)
     program_steps = int(planned.n_steps)
@@ -287,11 +287,11 @@ def _check_stability(machine, spec, force: bool):
         return None
     from . import tuning
 
-    check = tuning.stability(machine, spec)
+    settings = spec.rhc_settings(machine)
+    check = tuning.stability(machine, settings)
     if check.stable or force:
         return check
-    r = tuning.stable_effort_weight(machine, spec)
-    settings = spec.rhc_settings()
+    r = tuning.stable_effort_weight(machine, settings)
     suggestion = (f"a stable choice with these Q, S, L and N is `r` {r:.3g} 1/V^2 or more" if np.isfinite(r)
                   else "no effort weight makes it stable")
     raise UnstableTuningError(

@@ -311,7 +311,7 @@ def _run_task(task: SweepTask, program) -> dict:
     rhc = spec.name == "rhc"
     row["estimator"] = (spec.estimator or "foot") if rhc else None
     for key in ("feedforward", "horizon", "q", "s", "lag", "r", "integral"):
-        value = spec.effective(key) if rhc else None
+        value = spec.effective(key, machine) if rhc else None
         row[key] = float(value) if key in LOG_NAMES and value is not None else value
     row["feed"] = task.feed
     row["spectral_radius"] = tuning.stability(machine, spec).radius if rhc else None

@@ -319,6 +319,9 @@ def tune(
     base = base or ControllerSpec("rhc")
     if base.name != "rhc":
         raise OptionError(f"only the rhc controller has a tuning to search, not {base.name!r}")
+    # Written out as the machine runs it (its own [rhc] tuning included): the default the
+    # search starts from and is compared with is the one a plain `run` uses.
+    base = base.resolved(planned[0].machine)
     searched = [k for k in SEARCHED if k not in fixed]
     if not searched:
         raise OptionError("every searched field is fixed: nothing to tune")

@@ -32,13 +32,16 @@ __all__ = ["true_plant", "rhc_gain", "closed_loop_matrix", "spectral_radius", "l
            "stable_effort_weight", "Stability", "STABILITY_LIMIT"]
 
 
-def _settings(settings) -> "_core.RhcSettings":
-    """The core's settings from a ControllerSpec (rhc), a RhcSettings, or None (the defaults)."""
-    if settings is None:
-        return _core.RhcSettings()
+def _settings(settings, machine=None) -> "_core.RhcSettings":
+    """The core's settings from a ControllerSpec (rhc; on ``machine``, whose own tuning fills
+    what the spec leaves to the default), a RhcSettings, or None (the defaults, the machine's)."""
     if isinstance(settings, _core.RhcSettings):
         return settings
-    return settings.rhc_settings()
+    if settings is None:
+        from .controllers import ControllerSpec
+
+        settings = ControllerSpec("rhc")
+    return settings.rhc_settings(machine)
 
 
 def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
@@ -104,7 +107,7 @@ def rhc_gain(machine: Machine, settings, tangent) -> np.ndarray:
     K : (q, 2q) or (q, 3q) ndarray
         u = -K x + (reference terms), x = [p_1 v_1 ... p_q v_q (z_1 ... z_q)].
     """
-    st = _settings(settings)
+    st = _settings(settings, machine)
     a_bar, b, _ = rhc_numpy.closed_loop_model(
         [a.design_tau for a in machine.axes], [a.design_kv for a in machine.axes], [a.kp for a in machine.axes], machine.ts
     )
@@ -140,7 +143,7 @@ def closed_loop_matrix(machine: Machine, settings, tangent) -> np.ndarray:
     with integral action (kept in the normal space, z <- M z + Ts M (Rc - P), as the C++
     controller does).
     """
-    st = _settings(settings)
+    st = _settings(settings, machine)
     phi, gam = true_plant(machine)
     nq = machine.q
     t = np.asarray(tangent, dtype=float)
@@ -203,7 +206,7 @@ def spectral_radius(machine: Machine, settings=None, directions: int = 24, *, wo
     float, or (float, (q,) ndarray) with ``worst_tangent``: the radius and the tangent it
     was found at.
     """
-    st = _settings(settings)
+    st = _settings(settings, machine)
     worst, where = 0.0, None
     for t in line_tangents(machine.q, directions):
         ev = np.linalg.eigvals(closed_loop_matrix(machine, st, t))
@@ -276,7 +279,7 @@ def stability(machine: Machine, settings=None) -> Stability:
     machine : Machine
     settings : ControllerSpec (rhc), _core.RhcSettings or None (the defaults)
     """
-    return _stability(machine, _key(_settings(settings)))
+    return _stability(machine, _key(_settings(settings, machine)))
 
 
 def stable_effort_weight(machine: Machine, settings=None, limit: float = STABILITY_LIMIT) -> float:
@@ -289,7 +292,7 @@ def stable_effort_weight(machine: Machine, settings=None, limit: float = STABILI
     -------
     float, or inf when even a very large R does not help (the P loops alone are unstable).
     """
-    st = _settings(settings)
+    st = _settings(settings, machine)
 
     def radius(r):
         trial = _core.RhcSettings(**dict(_key(st)))

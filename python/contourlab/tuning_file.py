@@ -61,22 +61,28 @@ def read_tuning(path) -> dict:
     table = data.get("rhc")
     if not isinstance(table, dict):
         raise OptionError(f"{path}: needs an [rhc] table")
+    return tuning_table(table, str(path), OptionError)
+
+
+def tuning_table(table: dict, source: str, error=OptionError, fields=FIELDS) -> dict:
+    """The ControllerSpec fields of an ``[rhc]`` table (a tuning file's or a machine file's),
+    each checked by the core; ``error(message)`` is raised naming ``source`` and the field."""
     tuning = {}
     for key, value in table.items():
-        where = f"{path}: rhc.{key}"
-        if key not in FIELDS:
-            raise OptionError(f"{where}: unknown field; fields: {', '.join(FIELDS)}")
+        where = f"{source}: rhc.{key}"
+        if key not in fields:
+            raise error(f"{where}: unknown field; fields: {', '.join(fields)}")
         if key == "estimator":
             if value not in ESTIMATORS:
-                raise OptionError(f"{where}: expected one of {', '.join(ESTIMATORS)}, got {value!r}")
+                raise error(f"{where}: expected one of {', '.join(ESTIMATORS)}, got {value!r}")
         elif TUNING_FIELDS[key] == "number":
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise OptionError(f"{where}: expected a number, got {value!r}")
+                raise error(f"{where}: expected a number, got {value!r}")
             value = float(value)
         try:
             ControllerSpec(name="rhc", **{key: value})
         except ControllerError as exc:
-            raise OptionError(f"{where}: {exc}") from None
+            raise error(f"{where}: {exc}") from None
         tuning[key] = value
     return tuning
 

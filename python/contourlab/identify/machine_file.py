@@ -40,10 +40,16 @@ def machine_toml(machine: Machine, comment: str = "") -> str:
     # A field left at None is derived when the file is read (following-error limits, the
     # end-point tolerance): it is written as a comment, so the reader derives it again.
     for f in dataclasses.fields(machine):
-        if f.name in ("name", "axes"):
+        if f.name in ("name", "axes", "rhc"):
             continue
         value = getattr(machine, f.name)
         lines.append(f"# {f.name}: derived" if value is None else f"{f.name} = {_value(value, f.name)}")
+    if machine.rhc:
+        # The machine's own controller tuning, as its [rhc] table.
+        lines.append("")
+        lines.append("[rhc]")
+        for key, value in machine.rhc:
+            lines.append(f"{key} = {_value(value, f'rhc.{key}')}")
     for axis in machine.axes:
         lines.append("")
         lines.append(f"[axes.{axis.name}]")
