@@ -23,7 +23,8 @@ using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecas
 Path path_from_columns(const py::array_t<std::int8_t, py::array::c_style | py::array::forcecast>& motion,
                        const DoubleArray& start, const DoubleArray& end, const DoubleArray& center,
                        const py::array_t<std::int8_t, py::array::c_style | py::array::forcecast>& normal_axis,
-                       const IntArray& turns) {
+                       const IntArray& turns, const std::string& extra_axes, const py::object& extra_start,
+                       const py::object& extra_end) {
     const py::ssize_t n = motion.size();
     auto check3 = [n](const DoubleArray& a, const char* name) {
         if (a.ndim() != 2 || a.shape(0) != n || a.shape(1) != 3)
@@ -33,6 +34,24 @@ Path path_from_columns(const py::array_t<std::int8_t, py::array::c_style | py::a
     check3(end, "end");
     check3(center, "center");
     if (normal_axis.size() != n || turns.size() != n) throw Error("path: normal_axis and turns need one entry per block");
+    // Extra axes (A B C U V W): their path coordinates and per-block start and end values.
+    static const std::string kLetters = "XYZABCUVW";
+    std::vector<int> coords;
+    for (char letter : extra_axes) {
+        const std::size_t c = kLetters.find(letter);
+        if (c == std::string::npos || c < 3) throw Error("path: extra axes must be letters of ABCUVW");
+        coords.push_back(static_cast<int>(c));
+    }
+    const py::ssize_t k = static_cast<py::ssize_t>(coords.size());
+    DoubleArray es, ee;
+    if (k > 0) {
+        if (extra_start.is_none() || extra_end.is_none()) throw Error("path: extra axes need extra_start and extra_end");
+        es = DoubleArray::ensure(extra_start);
+        ee = DoubleArray::ensure(extra_end);
+        for (const DoubleArray* a : {&es, &ee})
+            if (!a->ptr() || a->ndim() != 2 || a->shape(0) != n || a->shape(1) != k)
+                throw Error("path: extra_start and extra_end must have shape (n, len(extra_axes))");
+    }
     const auto m = motion.unchecked<1>();
     const auto s = start.unchecked<2>();
     const auto e = end.unchecked<2>();
@@ -41,10 +60,14 @@ Path path_from_columns(const py::array_t<std::int8_t, py::array::c_style | py::a
     const auto tu = turns.unchecked<1>();
     std::vector<Segment> segments;
     segments.reserve(static_cast<std::size_t>(n));
+    std::vector<double> extras;
+    extras.reserve(static_cast<std::size_t>(2 * k * n));
     for (py::ssize_t i = 0; i < n; ++i) {
         const Vector3 a(s(i, 0), s(i, 1), s(i, 2));
         const Vector3 b(e(i, 0), e(i, 1), e(i, 2));
         const auto kind = static_cast<BlockMotion>(m(i));
+        const bool still = !(kind == BlockMotion::arc_cw || kind == BlockMotion::arc_ccw ||
+                             kind == BlockMotion::rapid || kind == BlockMotion::line);
         if (kind == BlockMotion::arc_cw || kind == BlockMotion::arc_ccw) {
             try {
                 segments.push_back(Segment::make_arc(a, b, Vector3(c(i, 0), c(i, 1), c(i, 2)), ax(i),
@@ -52,15 +75,30 @@ Path path_from_columns(const py::array_t<std::int8_t, py::array::c_style | py::a
             } catch (const Error& err) {
                 throw Error("path: block " + std::to_string(i) + ": " + err.what());
             }
-        } else if (kind == BlockMotion::rapid || kind == BlockMotion::line) {
+        } else if (!still) {
             segments.push_back(Segment::make_line(a, b));
             if (kind == BlockMotion::rapid) segments.back().role = MotionRole::rapid;
         } else {
             segments.push_back(Segment::make_line(a, a));  // dwell or stop: stands still
             segments.back().role = MotionRole::still;
         }
+        if (k == 0) continue;
+        const double* x0 = es.data() + i * k;
+        const double* x1 = ee.data() + i * k;
+        double linear2 = 0, rotary2 = 0;
+        for (py::ssize_t j = 0; j < k; ++j) {
+            extras.push_back(x0[j]);
+            const double d = still ? 0.0 : x1[j] - x0[j];
+            (coords[static_cast<std::size_t>(j)] >= 6 ? linear2 : rotary2) += d * d;
+        }
+        for (py::ssize_t j = 0; j < k; ++j) extras.push_back(still ? x0[j] : x1[j]);
+        Segment& seg = segments.back();
+        // LinuxCNC's measure of a move without X Y Z motion: the U V W length, else the
+        // A B C angle (degrees); the feed applies to it (emccanon.cc).
+        if (!still && seg.length == 0.0) seg.length = linear2 > 0 ? std::sqrt(linear2) : std::sqrt(rotary2);
     }
-    return Path(std::move(segments));
+    if (k == 0) return Path(std::move(segments));
+    return Path(std::move(segments), std::move(coords), std::move(extras));
 }
 
 // What Simulation.run returns: SimulationOutput's arrays, owned by numpy.
@@ -215,8 +253,52 @@ PYBIND11_MODULE(_core, m) {
     py::class_<Path, std::shared_ptr<Path>>(m, "Path", "The exact programmed path, one segment per program block.")
         .def(py::init<std::vector<Segment>>(), py::arg("segments"))
         .def_static("from_columns", &path_from_columns, py::arg("motion"), py::arg("start"), py::arg("end"),
-                    py::arg("center"), py::arg("normal_axis"), py::arg("turns"),
-                    "Build from a Program's columns (motion: BlockMotion values; dwells and stops stand still).")
+                    py::arg("center"), py::arg("normal_axis"), py::arg("turns"), py::arg("extra_axes") = std::string(),
+                    py::arg("extra_start") = py::none(), py::arg("extra_end") = py::none(),
+                    "Build from a Program's columns (motion: BlockMotion values; dwells and stops stand still).\n"
+                    "extra_axes names the extra columns (letters of ABCUVW) of extra_start and extra_end (n, k):\n"
+                    "each is linear in arc length along its block; a block without X Y Z motion has the\n"
+                    "U V W length as its length, else the A B C angle (LinuxCNC's feed rule).")
+        .def_property_readonly("extra_coordinates", [](const Path& p) {
+            std::vector<int> out;
+            for (int j = 0; j < p.extra_count(); ++j) out.push_back(p.extra_coordinate(j));
+            return out;
+        }, "path coordinate (3 A ... 8 W) of each extra column")
+        .def(
+            "extras",
+            [](const Path& p, const IntArray& seg, const DoubleArray& s) {
+                const py::ssize_t n = seg.size(), k = p.extra_count();
+                if (s.size() != n) throw Error("path: segment and s need the same length");
+                DoubleArray out({n, k});
+                auto o = out.mutable_unchecked<2>();
+                const auto g = seg.unchecked<1>();
+                const auto a = s.unchecked<1>();
+                for (py::ssize_t i = 0; i < n; ++i) {
+                    if (g(i) < 0 || g(i) >= p.size()) throw Error("path: segment index out of range");
+                    for (py::ssize_t j = 0; j < k; ++j) o(i, j) = p.extra(g(i), static_cast<int>(j), a(i));
+                }
+                return out;
+            },
+            py::arg("segment"), py::arg("s"), "Extra coordinates (n, k) at arc lengths s: degrees (A B C), mm (U V W).")
+        .def(
+            "rates",
+            [](const Path& p, const IntArray& seg, const DoubleArray& s) {
+                const py::ssize_t n = seg.size(), k = p.extra_count();
+                if (s.size() != n) throw Error("path: segment and s need the same length");
+                DoubleArray out({n, 3 + k});
+                auto o = out.mutable_unchecked<2>();
+                const auto g = seg.unchecked<1>();
+                const auto a = s.unchecked<1>();
+                for (py::ssize_t i = 0; i < n; ++i) {
+                    if (g(i) < 0 || g(i) >= p.size()) throw Error("path: segment index out of range");
+                    const Vector3 t = p.tangent(g(i), a(i));
+                    for (int c = 0; c < 3; ++c) o(i, c) = t[c];
+                    for (py::ssize_t j = 0; j < k; ++j) o(i, 3 + j) = p.extra_rate(g(i), static_cast<int>(j));
+                }
+                return out;
+            },
+            py::arg("segment"), py::arg("s"),
+            "d(coordinate)/ds (n, 3 + k): the unit X Y Z tangent (zero where X Y Z stand) and each extra's rate.")
         .def("__len__", &Path::size)
         .def("segment", &Path::segment, py::arg("index"), py::return_value_policy::copy)
         .def_property_readonly("length", &Path::length, "total length, mm")
@@ -245,17 +327,21 @@ PYBIND11_MODULE(_core, m) {
         .def(
             "nearest_on_stretch",
             [](const Path& path, const Vector3& p, int from_segment, double from_s, int to_segment, double to_s,
-               bool feed_only) {
+               bool feed_only, const std::vector<double>& extra) {
                 if (path.size() == 0) throw Error("path: empty");
                 for (int seg : {from_segment, to_segment})
                     if (seg < 0 || seg >= path.size()) throw Error("path: segment index out of range");
+                if (!extra.empty() && static_cast<int>(extra.size()) != path.extra_count())
+                    throw Error("path: extra needs one value per extra coordinate");
                 const RoleMask roles = feed_only ? role_bit(MotionRole::feed) | role_bit(MotionRole::still) : kAllRoles;
-                return path.nearest_on_stretch(p, {from_segment, from_s}, {to_segment, to_s}, roles);
+                return path.nearest_on_stretch(p, {from_segment, from_s}, {to_segment, to_s}, roles,
+                                               extra.empty() ? nullptr : extra.data());
             },
             py::arg("p"), py::arg("from_segment"), py::arg("from_s"), py::arg("to_segment"), py::arg("to_s"),
-            py::arg("feed_only") = false,
+            py::arg("feed_only") = false, py::arg("extra") = std::vector<double>(),
             "Exact nearest point to p on the stretch from (from_segment, from_s) to (to_segment, to_s),\n"
-            "rapids left out with feed_only; the earliest of equally near points.")
+            "rapids left out with feed_only; the earliest of equally near points. With extra (the\n"
+            "point's extra coordinates) the distance is measured in joint space.")
         .def(
             "effective_role", [](const Path& p, int i) {
                 if (i < 0 || i >= p.size()) throw Error("path: segment index out of range");
@@ -275,8 +361,14 @@ PYBIND11_MODULE(_core, m) {
              }),
              py::arg("path"), py::arg("lag_window_steps"), py::keep_alive<1, 2>())
         .def("reset", &FootTracker::reset, py::arg("first_segment") = 0, py::arg("first_arc") = 0.0)
-        .def("update", &FootTracker::update, py::arg("p"), py::arg("reference_segment"), py::arg("reference_arc"),
-             py::return_value_policy::copy, "The foot point of p (mm) for the reference at this location; one call per step.")
+        .def("update",
+             [](FootTracker& t, const Vector3& p, int reference_segment, double reference_arc,
+                const std::vector<double>& extra) {
+                 return t.update(p, reference_segment, reference_arc, extra.empty() ? nullptr : extra.data());
+             },
+             py::arg("p"), py::arg("reference_segment"), py::arg("reference_arc"), py::arg("extra") = std::vector<double>(),
+             "The foot point of p (mm; extra: its extra coordinates, joint space) for the reference at this location;\n"
+             "one call per step.")
         .def_property_readonly("foot", &FootTracker::foot, py::return_value_policy::copy);
 
     bind_controllers(m);

@@ -30,9 +30,20 @@ void path_point_in_axes(const Path& path, int segment, double s, const AxisCoord
     bool renormalise = false;
     for (int a = 0; a < coords.size(); ++a) {
         const int c = coords[a];
-        point[a] = c >= 0 ? p[c] : fallback[a];
-        tangent[a] = c >= 0 ? t[c] : 0.0;
-        if (c >= 0) {
+        const int slot = c >= 3 ? path.extra_slot(c) : -1;
+        if (c >= 0 && c < 3) {
+            point[a] = p[c];
+            tangent[a] = t[c];
+        } else if (slot >= 0) {
+            point[a] = path.extra(segment, slot, s);
+            tangent[a] = path.extra_rate(segment, slot);
+            // X Y Z's tangent is unit alone: a moving extra makes the joint tangent longer.
+            renormalise = renormalise || tangent[a] != 0.0;
+        } else {
+            point[a] = fallback[a];
+            tangent[a] = 0.0;
+        }
+        if (c >= 0 && (c < 3 || slot >= 0)) {
             renormalise = renormalise || ((seen >> c) & 1u);  // a coordinate on two axes
             seen |= 1u << c;
         }
@@ -61,12 +72,17 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
     const std::vector<Segment>& segments = path.segments();
     const int q = static_cast<int>(coords.size());
     unsigned seen = 0;
-    bool twice = false;
-    for (int a = 0; a < q; ++a)
-        if (coords[a] >= 0) {
-            twice = twice || ((seen >> coords[a]) & 1u);
-            seen |= 1u << coords[a];
+    bool twice = false, extras = false;
+    int slot[kMaxAxes];
+    for (int a = 0; a < q; ++a) {
+        const int c = coords[a];
+        slot[a] = c >= 3 ? path.extra_slot(c) : -1;
+        if (c >= 0 && (c < 3 || slot[a] >= 0)) {
+            twice = twice || ((seen >> c) & 1u);
+            seen |= 1u << c;
         }
+        extras = extras || slot[a] >= 0;
+    }
     Segment::AngleCache angle;
     for (int i = 0; i < rows; ++i) {
         const double reference_arc = offsets[static_cast<std::size_t>(reference_segment[i])] + reference_s[i];
@@ -86,14 +102,23 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
         segments[static_cast<std::size_t>(seg)].point_tangent(s, p, t, &angle);
         double* pi = point + i * q;
         double* ti = tangent + i * q;
+        bool renormalise = twice;
         for (int a = 0; a < q; ++a) {
             const int c = coords[a];
-            pi[a] = c >= 0 ? p[c] : fallback[i * q + a];
-            ti[a] = c >= 0 ? t[c] : 0.0;
+            if (c >= 0 && c < 3) {
+                pi[a] = p[c];
+                ti[a] = t[c];
+            } else if (slot[a] >= 0) {
+                pi[a] = path.extra(seg, slot[a], s);
+                ti[a] = path.extra_rate(seg, slot[a]);
+                renormalise = renormalise || ti[a] != 0.0;
+            } else {
+                pi[a] = fallback[i * q + a];
+                ti[a] = 0.0;
+            }
         }
         // As path_point_in_axes: renormalised only when the machine lacks a coordinate the
-        // segment moves along, or drives one with two axes.
-        bool renormalise = twice;
+        // segment moves along, drives one with two axes, or an extra moves.
         for (int c = 0; c < 3; ++c) renormalise = renormalise || (!((seen >> c) & 1u) && t[c] != 0.0);
         if (renormalise) {
             AxisVector v = Eigen::Map<const AxisVector>(ti, q);
@@ -101,6 +126,7 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
             for (int a = 0; a < q; ++a) ti[a] = v[a];
         }
     }
+    (void)extras;
 }
 
 }  // namespace contourlab

@@ -21,7 +21,8 @@ void FootTracker::reset(int first_segment, double first_arc) {
     foot_.s = first_arc;
 }
 
-const FootPoint& FootTracker::update(const Vector3& p, int reference_segment, double reference_arc) {
+const FootPoint& FootTracker::update(const Vector3& p, int reference_segment, double reference_arc,
+                                     const double* extra_p) {
     if (!path_ || path_->size() == 0) {
         foot_.distance = p.norm();
         return foot_;
@@ -42,7 +43,7 @@ const FootPoint& FootTracker::update(const Vector3& p, int reference_segment, do
     RoleMask roles = kAllRoles;
     if (path_->effective_role(reference_segment) == MotionRole::feed)
         roles = role_bit(MotionRole::feed) | role_bit(MotionRole::still);
-    foot_ = path_->nearest_on_stretch(p, from, reference, roles);
+    foot_ = path_->nearest_on_stretch(p, from, reference, roles, extra_p);
     return foot_;
 }
 

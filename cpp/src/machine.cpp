@@ -34,7 +34,8 @@ void MachineModel::validate() const {
             throw Error(where + e.what());
         }
         if (!std::isfinite(axis.kp) || axis.kp < 0) throw Error(where + "kp must be a finite gain >= 0, V/mm");
-        if (axis.path_coordinate < -1 || axis.path_coordinate > 2) throw Error(where + "path_coordinate must be -1, 0, 1 or 2");
+        if (axis.path_coordinate < -1 || axis.path_coordinate > 8)
+            throw Error(where + "path_coordinate must be -1 (none) or 0 ... 8 (X Y Z A B C U V W)");
         if (!(axis.design.tau > 0) || !std::isfinite(axis.design.tau)) throw Error(where + "design tau must be positive, s");
         if (!(axis.design.kv > 0) || !std::isfinite(axis.design.kv)) throw Error(where + "design kv must be positive, (mm/s)/V");
         if (!(axis.encoder_resolution_mm >= 0) || !std::isfinite(axis.encoder_resolution_mm))

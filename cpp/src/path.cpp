@@ -215,6 +215,68 @@ Path::Path(std::vector<Segment> segments) : segments_(std::move(segments)) {
     build_index();
 }
 
+Path::Path(std::vector<Segment> segments, std::vector<int> coordinates, std::vector<double> extras)
+    : Path(std::move(segments)) {
+    const std::size_t k = coordinates.size();
+    for (std::size_t j = 0; j < k; ++j) {
+        const int c = coordinates[j];
+        if (c < 3 || c >= kPathCoordinates || extra_slot_[c - 3] >= 0)
+            throw Error("path: extra coordinates must be distinct, 3 (A) to 8 (W)");
+        extra_slot_[c - 3] = static_cast<int>(j);
+    }
+    if (extras.size() != 2 * k * segments_.size())
+        throw Error("path: extras need the start and end value of every extra coordinate for every segment");
+    extra_coordinates_ = std::move(coordinates);
+    extras_ = std::move(extras);
+}
+
+double Path::extra_distance2(int i, double s, const double* q) const {
+    double sum = 0;
+    for (int j = 0; j < extra_count(); ++j) {
+        const double d = extra(i, j, s) - q[j];
+        sum += d * d;
+    }
+    return sum;
+}
+
+double Path::closest_with_extras(int i, const Vector3& p, const double* q, double lo, double hi) const {
+    const Segment& seg = segments_[static_cast<std::size_t>(i)];
+    const double length = seg.length;
+    if (length <= 0) return 0;
+    lo = std::clamp(lo, 0.0, length);
+    hi = std::clamp(hi, lo, length);
+    // The extras add sum_j (g_j + b_j f)^2 to the squared distance, f = s / length in [0, 1],
+    // g_j their start minus the point's, b_j their change over the segment.
+    const double* e = extras_.data() + static_cast<std::size_t>(i) * 2 * extra_coordinates_.size();
+    const int k = extra_count();
+    double bb = 0, bg = 0;
+    for (int j = 0; j < k; ++j) {
+        const double b = e[j + k] - e[j], g = e[j] - q[j];
+        bb += b * b;
+        bg += b * g;
+    }
+    if (bb == 0.0) return seg.closest_in(p, lo, hi);  // extras constant here: X Y Z decide
+    if (seg.kind == SegmentKind::line) {
+        // A line in joint space: the quadratic's vertex, clamped.
+        const double s = -(seg.direction.dot(seg.start - p) + bg / length) /
+                         (seg.direction.squaredNorm() + bb / (length * length));
+        return std::clamp(s, lo, hi);
+    }
+    // An arc: its rise along the normal is linear in f too, so the rise and the extras are
+    // one linear motion of size B = |(rise, b)|: (B f + (rise h0 + b.g) / B)^2 plus a constant,
+    // h0 the start's height above the point. That is the squared height of a helix of rise
+    // B over a point at the right height: the exact helix search answers for the joint space.
+    Segment helix = seg;
+    const double h0 = seg.center.dot(seg.normal) - p.dot(seg.normal);
+    const double big = std::sqrt(seg.rise * seg.rise + bb);
+    helix.rise = big;
+    helix.end = seg.end + seg.normal * (big - seg.rise);
+    const double height = seg.center.dot(seg.normal) - (seg.rise * h0 + bg) / big;
+    const Vector3 moved = p + seg.normal * (height - p.dot(seg.normal));
+    // helix.length stays the segment's: the parameter s means the same point on both.
+    return helix.closest_in(moved, lo, hi);
+}
+
 FootPoint Path::nearest(const Vector3& p, int hint_segment, double hint_s, double window_mm) const {
     FootPoint best;
     if (segments_.empty()) {
@@ -456,25 +518,33 @@ double Path::box_distance2(const Box& box, const Vector3& p) {
 }
 
 FootPoint Path::nearest_on_stretch(const Vector3& p, const PathLocation& from, const PathLocation& to,
-                                   RoleMask roles) const {
+                                   RoleMask roles, const double* extra_p) const {
     FootPoint best;
     if (segments_.empty()) {
         best.point = Vector3::Zero();
         best.distance = p.norm();
         return best;
     }
+    const bool joint = extra_p != nullptr && extra_count() > 0;
     best.distance = std::numeric_limits<double>::infinity();
     double best_arc = best.distance;
     auto consider = [&](int i, double lo, double hi) {
         const Segment& seg = segments_[static_cast<std::size_t>(i)];
         if (!(roles & role_bit(seg.role))) return;
         // Every point of the segment is within its length of its start, so a segment whose
-        // start is farther than best + length cannot win (nor tie).
-        const double reach = best.distance + seg.length + kTieMm;
+        // start is farther than best + length cannot win (nor tie). In joint space the X Y Z
+        // distance is a lower bound, and the extras' change adds to the reach.
+        double reach = best.distance + seg.length + kTieMm;
+        if (joint) {
+            const double* e = extras_.data() + static_cast<std::size_t>(i) * 2 * extra_coordinates_.size();
+            double change2 = 0;
+            for (int j = 0; j < extra_count(); ++j) change2 += (e[j + extra_count()] - e[j]) * (e[j + extra_count()] - e[j]);
+            reach += std::sqrt(change2);
+        }
         if ((p - seg.start).squaredNorm() > reach * reach * (1.0 + 1e-12)) return;
-        const double s = seg.closest_in(p, lo, hi);
+        const double s = joint ? closest_with_extras(i, p, extra_p, lo, hi) : seg.closest_in(p, lo, hi);
         const Vector3 q = seg.point(s);
-        const double dist = (q - p).norm();
+        const double dist = joint ? std::sqrt((q - p).squaredNorm() + extra_distance2(i, s, extra_p)) : (q - p).norm();
         const double arc = cumulative_[static_cast<std::size_t>(i)] + s;
         if (dist < best.distance - kTieMm || (dist <= best.distance + kTieMm && arc < best_arc)) {
             best.segment = i;
@@ -528,7 +598,8 @@ FootPoint Path::nearest_on_stretch(const Vector3& p, const PathLocation& from, c
         best.segment = last;
         best.s = std::clamp(to.s, 0.0, segments_[static_cast<std::size_t>(last)].length);
         best.point = segments_[static_cast<std::size_t>(last)].point(best.s);
-        best.distance = (best.point - p).norm();
+        best.distance = joint ? std::sqrt((best.point - p).squaredNorm() + extra_distance2(last, best.s, extra_p))
+                              : (best.point - p).norm();
     }
     return best;
 }

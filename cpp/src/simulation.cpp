@@ -128,9 +128,18 @@ Vector3 Simulation::embed(const AxisVector& position) const {
     Vector3 p = fill_;
     for (int i = 0; i < q_; ++i) {
         const int c = machine_.axes[static_cast<std::size_t>(i)].path_coordinate;
-        if (c >= 0) p[c] = position[i];
+        if (c >= 0 && c < 3) p[c] = position[i];
     }
     return p;
+}
+
+void Simulation::embed_extras(const AxisVector& position, double* out) const {
+    const int k = path_->extra_count();
+    for (int j = 0; j < k; ++j) out[j] = path_->size() ? path_->extra(0, j, 0.0) : 0.0;
+    for (int i = 0; i < q_; ++i) {
+        const int slot = path_->extra_slot(machine_.axes[static_cast<std::size_t>(i)].path_coordinate);
+        if (slot >= 0) out[slot] = position[i];
+    }
 }
 
 void Simulation::sense() {
@@ -148,12 +157,19 @@ void Simulation::sense() {
 }
 
 double Simulation::measure_contour(int reference_segment, double reference_arc, bool want_foot) {
-    const FootPoint& foot = true_feet_.update(embed(position_), reference_segment, reference_arc);
+    const bool extras = path_->extra_count() > 0;
+    if (extras) embed_extras(position_, extra_true_);
+    const FootPoint& foot =
+        true_feet_.update(embed(position_), reference_segment, reference_arc, extras ? extra_true_ : nullptr);
     if (want_foot) {
         // With ideal sensors the measured position is the true one, and the same search
         // from the same previous foot point gives the same answer.
         feet_equal_ = feet_equal_ && measured_position_ == position_;
-        if (!feet_equal_) measured_feet_.update(embed(measured_position_), reference_segment, reference_arc);
+        if (!feet_equal_) {
+            if (extras) embed_extras(measured_position_, extra_measured_);
+            measured_feet_.update(embed(measured_position_), reference_segment, reference_arc,
+                                  extras ? extra_measured_ : nullptr);
+        }
     }
     return foot.distance;
 }

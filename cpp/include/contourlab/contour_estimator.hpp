@@ -25,7 +25,7 @@ std::string to_string(ContourEstimator estimator);
 /// Parse "reference" or "foot"; throws Error otherwise.
 ContourEstimator parse_estimator(const std::string& text);
 
-/// Path coordinate (0 X, 1 Y, 2 Z, or -1 for none) of each machine axis.
+/// Path coordinate (0 X, 1 Y, 2 Z, 3 ... 8 A B C U V W, or -1 for none) of each machine axis.
 using AxisCoordinates = Eigen::Matrix<int, Eigen::Dynamic, 1, 0, kMaxAxes, 1>;
 
 /// Below this norm a tangent carries no direction: the planner writes zeros for standing
@@ -53,8 +53,9 @@ inline void normalise_tangent(AxisVector& t) {
 void contour_estimate(const AxisVector& target, const AxisVector& position, const AxisVector& t, AxisVector& eps);
 
 /// The point and unit tangent of path location (segment, s) in machine-axis coordinates.
-/// Axes with no path coordinate take their entry of `fallback` (the axis command, mm) and a
-/// zero tangent component.
+/// Axes with no path coordinate, or one the path lacks, take their entry of `fallback` (the
+/// axis command, mm) and a zero tangent component. Extra coordinates (A ... W) are linear in s
+/// along the segment; the tangent is the unit joint-space tangent over the machine's axes.
 /// @param path       the exact path
 /// @param segment    segment index
 /// @param s          arc length within the segment, mm

@@ -31,8 +31,10 @@ public:
     void reset(int first_segment, double first_arc);
 
     /// The foot point of p (mm) for the reference at (reference_segment, reference_arc),
-    /// one call per control step.
-    const FootPoint& update(const Vector3& p, int reference_segment, double reference_arc);
+    /// one call per control step. On a path with extra coordinates, extra_p holds the tool's
+    /// (Path::extra_count() entries) and the distance is measured in joint space.
+    const FootPoint& update(const Vector3& p, int reference_segment, double reference_arc,
+                            const double* extra_p = nullptr);
 
     const FootPoint& foot() const { return foot_; }
     int lag_window_steps() const { return static_cast<int>(history_.size()); }

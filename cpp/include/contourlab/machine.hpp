@@ -14,7 +14,7 @@ namespace contourlab {
 /// One servo axis.
 struct AxisConfig {
     char name = 'X';          ///< axis letter
-    int path_coordinate = 0;  ///< which path coordinate it drives: 0 X, 1 Y, 2 Z, -1 none
+    int path_coordinate = 0;  ///< which path coordinate it drives: 0 X, 1 Y, 2 Z, 3 ... 8 A B C U V W, -1 none
     double kp = 0.5;          ///< position-loop gain, V/mm
     AxisPlantParams plant;    ///< the simulated truth
     DesignModel design;       ///< what the controller believes

@@ -3,7 +3,10 @@
 /// The exact programmed path: straight lines and circular, helical (and, where a program's
 /// start and end radii differ slightly, spiral) arcs in machine XYZ, with arc-length
 /// parametrisation, a local nearest-point search and an exact one on a stretch of the path.
+/// A path may carry extra coordinates, the A B C U V W axes of trivial kinematics, each linear
+/// in the path parameter along every segment (docs/design.md section 6).
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -21,6 +24,11 @@ enum class MotionRole : std::uint8_t {
     rapid = 1,  ///< G0
     still = 2,  ///< a dwell or a stop: zero length
 };
+
+/// Path coordinates: 0 X, 1 Y, 2 Z, then 3 A, 4 B, 5 C (degrees), 6 U, 7 V, 8 W (mm).
+inline constexpr int kPathCoordinates = 9;
+/// The extra (non-XYZ) coordinates a path may carry.
+inline constexpr int kMaxExtraCoordinates = kPathCoordinates - 3;
 
 /// A set of roles, bit (1 << role) for each.
 using RoleMask = unsigned;
@@ -102,6 +110,13 @@ class Path {
 public:
     Path() = default;
     explicit Path(std::vector<Segment> segments);
+    /// A path with extra coordinates: `coordinates` lists the path coordinates (3 ... 8, each
+    /// once) the extras stand for, and `extras` holds for every segment their values at its
+    /// start and then at its end (2 * coordinates.size() entries a segment). Along a segment
+    /// each extra is linear in the arc length s, reaching its end value at s = length; a
+    /// segment of zero length keeps its start value.
+    /// @throws Error for a bad coordinate or a size that does not match
+    Path(std::vector<Segment> segments, std::vector<int> coordinates, std::vector<double> extras);
 
     int size() const { return static_cast<int>(segments_.size()); }
     const Segment& segment(int i) const { return segments_.at(static_cast<std::size_t>(i)); }
@@ -117,18 +132,40 @@ public:
     Vector3 point(int segment, double s) const { return segments_[static_cast<std::size_t>(segment)].point(s); }
     Vector3 tangent(int segment, double s) const { return segments_[static_cast<std::size_t>(segment)].tangent(s); }
 
+    /// Number of extra coordinates (0 for an X Y Z path).
+    int extra_count() const { return static_cast<int>(extra_coordinates_.size()); }
+    /// The path coordinate (3 ... 8) of extra j.
+    int extra_coordinate(int j) const { return extra_coordinates_[static_cast<std::size_t>(j)]; }
+    /// Which extra stands for path coordinate c (3 ... 8), or -1 when the path lacks it.
+    int extra_slot(int c) const { return c >= 3 && c < kPathCoordinates ? extra_slot_[c - 3] : -1; }
+    /// Extra j of segment i at arc length s (clamped to the segment), degrees or mm.
+    double extra(int i, int j, double s) const {
+        const double* e = extras_.data() + static_cast<std::size_t>(i) * 2 * extra_coordinates_.size();
+        const double length = segments_[static_cast<std::size_t>(i)].length;
+        const double f = length > 0 ? std::min(1.0, std::max(0.0, s / length)) : 0.0;
+        return e[j] + (e[j + extra_count()] - e[j]) * f;
+    }
+    /// d extra_j / ds along segment i (zero on a segment of zero length), degrees or mm per mm.
+    double extra_rate(int i, int j) const {
+        const double* e = extras_.data() + static_cast<std::size_t>(i) * 2 * extra_coordinates_.size();
+        const double length = segments_[static_cast<std::size_t>(i)].length;
+        return length > 0 ? (e[j + extra_count()] - e[j]) / length : 0.0;
+    }
+
     /// Nearest path point to p, searched locally around a previous foot point (hint_segment,
     /// hint_s): forward and backward along the path for as long as the path length walked
-    /// stays under the best distance found plus window_mm.
+    /// stays under the best distance found plus window_mm. X, Y, Z only (extras are not seen).
     FootPoint nearest(const Vector3& p, int hint_segment, double hint_s, double window_mm = 2.0) const;
 
     /// The nearest point to p on the stretch of path from `from` to `to` (inclusive, `from`
     /// not after `to`), among the segments whose role is in `roles`: exact, by a bounding-box
     /// hierarchy over the segments, so the cost grows with the stretch's log length. The
     /// earliest of points equally near (within 1e-9 mm) wins. Where no segment of the
-    /// stretch has a role in `roles`, the end `to` is the answer.
+    /// stretch has a role in `roles`, the end `to` is the answer. On a path with extras the
+    /// distance is the joint-space one: `extra_p` holds the point's extra coordinates
+    /// (extra_count() entries; null: the path's own, so that only X, Y, Z count).
     FootPoint nearest_on_stretch(const Vector3& p, const PathLocation& from, const PathLocation& to,
-                                 RoleMask roles) const;
+                                 RoleMask roles, const double* extra_p = nullptr) const;
 
     /// Arc length from the path start to a location, mm.
     double arc_length(const PathLocation& at) const {
@@ -155,12 +192,19 @@ private:
     static constexpr int kLeafSegments = 8;
 
     void build_index();
+    // Arc length of segment i's point nearest to (p, q) in joint space within [lo, hi], and
+    // the squared distance to it (q: extra_count() entries).
+    double closest_with_extras(int i, const Vector3& p, const double* q, double lo, double hi) const;
+    double extra_distance2(int i, double s, const double* q) const;
     // Squared distance from p to a node's box, mm^2.
     static double box_distance2(const Box& box, const Vector3& p);
 
     std::vector<Segment> segments_;
     std::vector<double> cumulative_;  // size() + 1 entries
     std::vector<MotionRole> effective_role_;
+    std::vector<int> extra_coordinates_;            // path coordinate of each extra
+    int extra_slot_[kMaxExtraCoordinates] = {-1, -1, -1, -1, -1, -1};  // coordinate 3 + k -> extra
+    std::vector<double> extras_;                    // per segment: start values, then end values
     // Perfect binary tree over the leaves, node 1 the root, node k's children 2k and 2k+1,
     // leaf j at leaves_ + j.
     std::vector<Box> boxes_;

@@ -116,6 +116,10 @@ public:
 
 private:
     Vector3 embed(const AxisVector& position) const;
+    // The position's extra path coordinates (A ... W) into out (the path's extra_count()
+    // entries); an extra no axis drives keeps the path's own start value (the planner refuses
+    // programs that move it).
+    void embed_extras(const AxisVector& position, double* out) const;
     // The sensors at the start of a step: true and measured positions and velocities.
     void sense();
     // The true contour error, and the measured foot point for a controller that needs it.
@@ -137,6 +141,7 @@ private:
     std::shared_ptr<const Path> path_;
     std::shared_ptr<Controller> controller_;
     Vector3 fill_;
+    double extra_true_[kMaxExtraCoordinates] = {}, extra_measured_[kMaxExtraCoordinates] = {};
     int q_ = 0;
     int substeps_ = 1;
     double h_ = 0;
