@@ -405,11 +405,9 @@ def test_validation_errors(text, line, col, message):
     ("G7", 1, "lathe diameter mode (G7)"),
     ("G17.1", 1, "UV plane selection (G17.1)"),
     ("M98 P100", 1, "Fanuc-style subroutine call (M98)"),
-    ("G1 X1 A90 F10", 7, "rotary axis A"),
     ("G41.1 D2", 1, "dynamic cutter radius compensation (G41.1)"),
     ("G42 D1", 1, "cutter radius compensation (G42)"),
     ("M98 P100", 1, "Fanuc-style subroutine call (M98)"),
-    ("G0 U1", 4, "axis U"),
 ])
 def test_unsupported_features_are_named(text, col, feature):
     line, got_col, msg = where(text)

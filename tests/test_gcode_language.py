@@ -414,7 +414,7 @@ def test_m73_restores_on_return():
 
 
 @pytest.mark.parametrize("text, feature", [
-    ("G1 X1 A90 F10", "rotary axis A"), ("G0 W1", "axis W"), ("G41 D1", "cutter radius compensation (G41)"),
+    ("G41 D1", "cutter radius compensation (G41)"),
     ("G42.1 D1", "dynamic cutter radius compensation (G42.1)"),
 ])
 def test_still_refused(text, feature):

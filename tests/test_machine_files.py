@@ -55,7 +55,7 @@ def test_unknown_preset():
     [
         # "XY" passed as a substring of "XYZABC"; check accepted it and run raised a CoreError.
         ("[axes.XY]\n", "axes.XY: axis name must be one letter"),
-        ('[axes.""]\n', "axis name must be one letter of XYZABC, got ''"),
+        ('[axes.""]\n', "axis name must be one letter of XYZABCUVW, got ''"),
         # No position loop: 50 mm of contour error and no word.
         ("[axes.X]\nkp = 0\n", "axes.X.kp: must be a positive finite gain"),
         ("[axes.X]\nkp = 'inf'\n", "axes.X.kp"),

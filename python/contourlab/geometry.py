@@ -22,8 +22,16 @@ def build_path(program: Program) -> _core.Path:
     Returns
     -------
     contourlab._core.Path
-        Segment ``i`` is block ``i``; ``path.lengths`` gives every block's length in mm.
+        Segment ``i`` is block ``i``; ``path.lengths`` gives every block's length in mm (for a
+        block that moves only extra axes, its U V W length in mm or else its A B C angle in
+        degrees, LinuxCNC's feed measure); ``path.extras`` the extra axes along it.
     """
+    if not program.extra_axes:
+        return _core.Path.from_columns(
+            program.motion, program.start, program.end, program.center, program.normal_axis, program.turns
+        )
+    # Extra axes (A B C U V W) ride along each block, linear in its arc length.
     return _core.Path.from_columns(
-        program.motion, program.start, program.end, program.center, program.normal_axis, program.turns
+        program.motion, program.start, program.end, program.center, program.normal_axis, program.turns,
+        program.extra_axes, program.extra_start, program.extra_end,
     )

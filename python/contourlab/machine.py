@@ -24,7 +24,10 @@ from . import _core
 from . import machine_checks as _machine_checks
 from .errors import UserError
 
-AXIS_LETTERS = "XYZABC"
+#: Axis letters a machine may have (at most six of them); an axis drives the path coordinate of
+#: its letter's index: X Y Z (mm), A B C (rotary, degrees) and U V W (mm), moved by a program's
+#: words with trivial kinematics as LinuxCNC does.
+AXIS_LETTERS = "XYZABCUVW"
 
 
 class MachineError(UserError):
@@ -38,7 +41,8 @@ class Axis:
     Attributes
     ----------
     name : str
-        Axis letter, X, Y, Z (driven by the program), or A, B, C (no path coordinate).
+        Axis letter: X, Y, Z, U, V, W (mm) or A, B, C (rotary: positions in degrees, and every
+        mm below reads degrees for it), each driven by the program's words of that letter.
     kp : float
         Position-loop gain, V/mm.
     plant_order : int
@@ -108,8 +112,8 @@ class Axis:
 
     @property
     def path_coordinate(self) -> int:
-        """Index of the path coordinate (0 X, 1 Y, 2 Z) this axis drives, or -1."""
-        return "XYZ".index(self.name) if self.name in "XYZ" else -1
+        """Index of the path coordinate this axis drives: 0 X, 1 Y, 2 Z, 3 A ... 8 W."""
+        return AXIS_LETTERS.index(self.name) if self.name in AXIS_LETTERS else -1
 
     def to_core(self) -> _core.AxisConfig:
         """The C++ core's view of this axis."""
@@ -206,7 +210,7 @@ class Machine:
 
     @property
     def path_coordinates(self) -> list[int]:
-        """Path coordinate (0 X, 1 Y, 2 Z) of every axis, -1 for A/B/C."""
+        """Path coordinate (0 X, 1 Y, 2 Z, 3 A ... 8 W) of every axis."""
         return [a.path_coordinate for a in self.axes]
 
     def axis(self, name: str) -> Axis:

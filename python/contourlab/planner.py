@@ -447,16 +447,29 @@ class PlannedPath:
             segment[moving] = block
 
         points = self.path.points(segment, arc)
-        tangents = self.path.tangents(segment, arc)
+        extra_axes = self.program.extra_axes
+        tangents = self.path.rates(segment, arc) if extra_axes else self.path.tangents(segment, arc)
         standing = np.ones(n, dtype=bool)
         standing[moving] = False
         tangents[standing] = 0.0
         reference = np.zeros((n, q))
         tangent = np.zeros((n, q))
-        for col, pc in enumerate(self.machine.path_coordinates):
-            if pc >= 0:
+        extras = self.path.extras(segment, arc) if extra_axes else None
+        for col, axis in enumerate(self.machine.axes):
+            pc = axis.path_coordinate
+            if 0 <= pc < 3:
                 reference[:, col] = points[:, pc]
                 tangent[:, col] = tangents[:, pc]
+            elif axis.name in extra_axes:
+                j = extra_axes.index(axis.name)
+                reference[:, col] = extras[:, j]
+                tangent[:, col] = tangents[:, 3 + j]
+        if extra_axes:
+            # The joint-space tangent over the machine's axes, unit (or zero where it stands).
+            norm = np.linalg.norm(tangent, axis=1)
+            moving_rows = norm > 1e-12
+            tangent[moving_rows] /= norm[moving_rows, None]
+            tangent[~moving_rows] = 0.0
         return Samples(start, t, reference, tangent, segment, arc, feed)
 
 
@@ -642,12 +655,23 @@ def _run_boundaries(limit: np.ndarray, v_trap: np.ndarray, cap: np.ndarray) -> n
 
 
 def _check_axes(program: Program, machine: Machine) -> None:
-    """Raise PlanningError at the first block that moves an axis (X, Y, Z) the machine lacks."""
+    """Raise PlanningError at the first block that moves an axis (X ... W) the machine lacks."""
     have = set(machine.path_coordinates)
     missing = [c for c in range(3) if c not in have]
+    motion = program.motion
+    for j, letter in enumerate(program.extra_axes):
+        if letter in machine.axis_names:
+            continue
+        moves = (motion <= ARC_CCW) & (program.extra_end[:, j] != program.extra_start[:, j])
+        hits = np.flatnonzero(moves)
+        if hits.size:
+            i = int(hits[0])
+            raise PlanningError(
+                f"program moves {letter} but machine {machine.name!r} has axes {machine.axis_names}",
+                file=program.filename, line=int(program.line[i]), column=1,
+            )
     if not missing:
         return
-    motion = program.motion
     delta = program.end - program.start
     is_arc = (motion == ARC_CW) | (motion == ARC_CCW)
     for c in missing:
@@ -695,20 +719,23 @@ def _programmed_speed(program, machine, length, is_feed, moving, warnings) -> np
     return speed
 
 
-def _axis_limits(machine: Machine, name: str) -> np.ndarray:
-    """(3,) limit of the axis driving X, Y, Z (inf for no limit or no such axis)."""
-    out = np.full(3, np.inf)
+def _axis_limits(machine: Machine, name: str, extra_axes: str = "") -> np.ndarray:
+    """(3 + extras,) limit of the axis driving X, Y, Z and each of the program's extra axes (inf
+    for no limit or no such axis)."""
+    out = np.full(3 + len(extra_axes), np.inf)
     for a in machine.axes:
-        if a.path_coordinate >= 0:
+        if 0 <= a.path_coordinate < 3:
             out[a.path_coordinate] = getattr(a, name)
+        elif a.name in extra_axes:
+            out[3 + extra_axes.index(a.name)] = getattr(a, name)
     return out
 
 
 def _axis_limit(weights: np.ndarray, limits: np.ndarray) -> np.ndarray:
     """Path limit ``min_i limit_i / w_i`` over axes, inf where no weighted axis is limited.
 
-    ``weights`` (m, 3) are the axes' shares of the path quantity (|tangent component|),
-    ``limits`` (3,) the axis limits (inf for no limit or an absent axis).
+    ``weights`` (m, d) are the axes' shares of the path quantity (|tangent component|, or an
+    extra axis's |rate|), ``limits`` (d,) the axis limits (inf for no limit or an absent axis).
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         load = _rows(np.maximum, weights / limits)  # per unit path quantity, the busiest axis
@@ -731,9 +758,10 @@ def _block_limits(program, machine, path, idx, length, is_arc, programmed, scurv
     accel = np.empty(m)
     jerk = np.empty(m) if scurve else None
     # Weights in float32 rounded up (half the memory; an upper bound is all the corner rule needs).
-    tw = np.empty((m, 3), dtype=np.float32)
+    d = 3 + len(program.extra_axes)
+    tw = np.empty((m, d), dtype=np.float32)
     arcs = is_arc[idx].any()
-    cenw = np.zeros((m, 3), dtype=np.float32) if arcs else None
+    cenw = np.zeros((m, d), dtype=np.float32) if arcs else None
     slip = np.zeros(m, dtype=np.float32) if arcs else None
     for c0 in range(0, m, _CHUNK_BLOCKS):
         sl = slice(c0, min(c0 + _CHUNK_BLOCKS, m))
@@ -760,16 +788,17 @@ def _round_up32(x):
 
 
 def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed, scurve):
-    vmax = _axis_limits(machine, "max_velocity")
-    amax = _axis_limits(machine, "max_acceleration")
-    jmax = _axis_limits(machine, "max_jerk")
+    vmax = _axis_limits(machine, "max_velocity", program.extra_axes)
+    amax = _axis_limits(machine, "max_acceleration", program.extra_axes)
+    jmax = _axis_limits(machine, "max_jerk", program.extra_axes)
     m = idx.shape[0]
     L = length[idx]
     arc = is_arc[idx]
-    # Lines: the tangent is constant, each axis carries |t_i| of the path speed/accel/jerk.
-    weights = np.abs(path.tangents(idx, np.zeros(m)))
+    # Lines: the tangent is constant, each axis carries |t_i| of the path speed/accel/jerk (an
+    # extra axis its constant |rate| on every block).
+    weights = np.abs(_rates(path, idx, np.zeros(m)))
     accel_weights = weights.copy()
-    cenw = np.zeros((m, 3))
+    cenw = np.zeros_like(weights)
     slip = np.zeros(m)
     centripetal = np.full(m, np.inf)
     if arc.any():
@@ -802,26 +831,26 @@ def _block_limits_chunk(program, machine, path, idx, length, is_arc, programmed,
         # carry all of it; the normal axis carries the helix rise.
         w = np.where(in_plane, plane_rate[:, None], 0.0)
         w[rows, normal] = normal_rate
-        weights[arc] = w
+        weights[arc, :3] = w
         # Tangential and centripetal acceleration at (nearly) right angles within the plane:
         # 0.6² + 0.8² = 1 keeps the in-plane vector, so each plane axis, within the limit.
         wa = np.where(in_plane, (plane_rate * skew / TANGENTIAL_SHARE)[:, None], 0.0)
         wa[rows, normal] = normal_rate
-        accel_weights[arc] = wa
-        cenw[arc] = np.where(in_plane, bend[:, None], 0.0)
+        accel_weights[arc, :3] = wa
+        cenw[arc, :3] = np.where(in_plane, bend[:, None], 0.0)
         # How far the sampled speed at the arc's ends strays from the planned: |p'| / L - 1.
         lam0 = np.hypot(np.hypot(r_s * sweep, dr), rise) / La
         lam1 = np.hypot(np.hypot(r_e * sweep, dr), rise) / La
         slip[arc] = np.maximum(np.abs(lam0 - 1.0), np.abs(lam1 - 1.0))
         curvature = bend * skew
-        plane_accel = np.where(in_plane, amax[None, :], np.inf).min(axis=1)
+        plane_accel = np.where(in_plane, amax[None, :3], np.inf).min(axis=1)
         # v² * curvature <= share * a: the centripetal acceleration stays in its budget.
         with np.errstate(divide="ignore"):
             radius = 1.0 / curvature
         limit = np.sqrt(CENTRIPETAL_SHARE * plane_accel * radius)
         if scurve:
             # Uniform circular motion has jerk v³ / r²: keep it within the same share.
-            plane_jerk = np.where(in_plane, jmax[None, :], np.inf).min(axis=1)
+            plane_jerk = np.where(in_plane, jmax[None, :3], np.inf).min(axis=1)
             limit = np.minimum(limit, np.cbrt(CENTRIPETAL_SHARE * plane_jerk * radius * radius))
         centripetal[arc] = limit
     cap = np.minimum(np.minimum(programmed, _axis_limit(weights, vmax)), centripetal)
@@ -889,9 +918,9 @@ def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw, sli
     )
     if m < 2:
         return out
-    amax = _axis_limits(machine, "max_acceleration")
+    amax = _axis_limits(machine, "max_acceleration", program.extra_axes)
     L = length[idx]
-    steps = np.empty((m - 1, 3))  # |t_in - t_out| per axis: the velocity step per unit speed
+    steps = np.empty((m - 1, amax.shape[0]))  # |t_in - t_out| per axis: the velocity step per unit speed
     v_hi = out.limit[1:m]  # the best each junction can do: the limit's upper bound, mm/s
     corner = np.empty(m - 1, dtype=bool)
     for a in _chunks(m - 1):
@@ -1009,8 +1038,20 @@ def _plan_corners(program, machine, path, idx, length, cap, accel, tw, cenw, sli
 
 
 def _rows(op, x):
-    """op reduced over the 3 columns of x (k, 3): much faster than numpy's reduce along axis 1."""
-    return op(op(x[:, 0], x[:, 1]), x[:, 2])
+    """op reduced over the columns of x (k, 3 or more): much faster than numpy's reduce along axis 1."""
+    out = op(op(x[:, 0], x[:, 1]), x[:, 2])
+    for c in range(3, x.shape[1]):
+        out = op(out, x[:, c])
+    return out
+
+
+def _rates(path, segment, s):
+    """d(coordinate)/ds (k, 3 + extras) of the path's coordinates: the unit X Y Z tangent, then each
+    extra axis's rate (degrees or mm per unit of the path parameter). Its X Y Z part is the
+    tangent itself, so an X Y Z program plans as it always did."""
+    if path.extra_coordinates:
+        return path.rates(segment, s)
+    return path.tangents(segment, s)
 
 
 def _chunks(n):
@@ -1121,11 +1162,20 @@ def _junction_geometry_chunk(path, a, b, length, amax, deviation, slip):
     """Per-axis velocity step per unit speed (k, 3), |t_in - t_out| and the spiral arcs' slip
     (``slip``: the blocks' before and after, or None), and grbl's junction-deviation speed
     (k,), mm/s."""
-    t_out = path.tangents(a, length[a])
-    t_in = path.tangents(b, np.zeros(b.shape[0]))
-    cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
+    t_out = _rates(path, a, length[a])
+    t_in = _rates(path, b, np.zeros(b.shape[0]))
+    if t_out.shape[1] > 3:
+        # Extra axes: the rates are not unit; the turn is the joint-space direction's.
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u_out = np.nan_to_num(t_out / np.linalg.norm(t_out, axis=1)[:, None])
+            u_in = np.nan_to_num(t_in / np.linalg.norm(t_in, axis=1)[:, None])
+        cos_turn = np.clip((u_in * u_out).sum(axis=1), -1.0, 1.0)
+        dn = np.linalg.norm(u_in - u_out, axis=1)
+    else:
+        cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
     d = t_in - t_out
-    dn = np.linalg.norm(d, axis=1)
+    if t_out.shape[1] <= 3:
+        dn = np.linalg.norm(d, axis=1)
     s = np.sqrt(0.5 * (1.0 + cos_turn))  # cos(alpha / 2)
     np.abs(d, out=d)
     step = d
@@ -1135,7 +1185,7 @@ def _junction_geometry_chunk(path, a, b, length, amax, deviation, slip):
     del t_in, t_out
     with np.errstate(divide="ignore", invalid="ignore"):
         # Acceleration along the velocity change t_in - t_out, the axes' limits projected (grbl).
-        a_junction = _axis_limit(d / dn[:, None], amax)
+        a_junction = _axis_limit(d / np.linalg.norm(d, axis=1)[:, None], amax)
         # 1 - s written as (1 - cos alpha) / (2 (1 + s)) with 1 - cos alpha = |d|² / 2: no
         # cancellation for nearly straight junctions.
         one_minus_s = dn * dn / (4.0 * (1.0 + s))

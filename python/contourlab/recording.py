@@ -246,7 +246,7 @@ class Recording:
         # Column of each X/Y/Z coordinate in the machine's axis order (None: not an axis).
         coords = list(machine.path_coordinates)
         self._coord_col = [coords.index(c) if c in coords else None for c in range(3)]
-        self._linear_cols = [i for i, c in enumerate(coords) if c >= 0]
+        self._linear_cols = [i for i, c in enumerate(coords) if 0 <= c < 3]
         program = planned.program
         self._pad = program_pad(program)
         self._program_steps = int(planned.n_steps)

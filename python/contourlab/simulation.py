@@ -198,8 +198,7 @@ def simulate(
     check = _check_stability(machine, spec, force)
     start = program.start[0] if len(program) else np.zeros(3)
     sim = _core.Simulation(machine.to_core(), planned.path, make_controller(spec), np.asarray(start, dtype=float))
-    coords = machine.path_coordinates
-    sim.reset(np.array([start[c] if c >= 0 else 0.0 for c in coords], dtype=float), 0, 0.0)
+    sim.reset(start_position(program, machine), 0, 0.0)
     program_steps = int(planned.n_steps)
     if settle_s is None:
         settle_s = settle_time(machine) if program_steps else 0.0
@@ -301,13 +300,32 @@ def _check_stability(machine, spec, force: bool):
         "or lower --q/--s/--lag; --force simulates it anyway")
 
 
+def start_position(program, machine) -> np.ndarray:
+    """Every axis at the program's first block's start: X Y Z mm, the extras in their units (0
+    for an axis the program never names)."""
+    return _axis_values(program, machine, 0, "start")
+
+
+def _axis_values(program, machine, row: int, which: str) -> np.ndarray:
+    xyz = getattr(program, which)[row] if len(program) else np.zeros(3)
+    extra = getattr(program, "extra_" + which)[row] if len(program) else np.zeros(len(program.extra_axes))
+    out = np.zeros(machine.q)
+    for i, axis in enumerate(machine.axes):
+        if axis.name in "XYZ":
+            out[i] = xyz["XYZ".index(axis.name)]
+        elif axis.name in program.extra_axes:
+            out[i] = extra[program.extra_axes.index(axis.name)]
+    return out
+
+
 def _end_error(position, program, machine) -> float:
-    """Distance of the final position from the program's end point over the program's axes, mm."""
+    """Distance of the final position from the program's end point over the machine's axes
+    (joint space: degrees count as mm for rotary axes), mm."""
     if position is None or not len(program):
         return 0.0
-    end = program.end_position
-    d = [position[i] - end[c] for i, c in enumerate(machine.path_coordinates) if c >= 0]
-    return float(np.sqrt(np.sum(np.square(d)))) if d else 0.0
+    end = _axis_values(program, machine, -1, "end")
+    d = np.asarray(position, dtype=float)[: machine.q] - end
+    return float(np.sqrt(np.sum(np.square(d)))) if d.size else 0.0
 
 
 def _fault(status, spec, planned, segment: int):

@@ -60,11 +60,31 @@ def build_program(ip, start) -> Program:
         file = filename if source is None else ip.source_names[int(source[k])]
         raise GCodeError(f"coordinate out of range (beyond ±{MAX_COORDINATE_MM:g} mm or not finite)",
                          file, int(line[k]), 1)
+    extra = _extra_columns(ip, n)
     return Program.from_columns(
-        filename=filename, warnings=ip.warnings, source=source, **info,
+        filename=filename, warnings=ip.warnings, source=source, **info, **extra,
         motion=table[:, 0].astype(np.int8), start=start_col, end=end, center=center,
         normal_axis=table[:, 6].astype(np.int8), turns=turns, feed=np.ascontiguousarray(table[:, 4]),
         block_time=block_time, dwell=dwell, line=line)
+
+
+def _extra_columns(ip, n: int) -> dict:
+    """``extra_axes``, ``extra_start``, ``extra_end`` of the letters the program used: the
+    recorded changes carried forward to every later block (none for an X Y Z program)."""
+    if not ip.enamed:
+        return {}
+    ends = np.zeros((n, 6))
+    if len(ip.echanges):
+        ch = np.frombuffer(ip.echanges, dtype=np.float64).reshape(-1, 7)
+        which = np.searchsorted(ch[:, 0], np.arange(n), side="right") - 1
+        have = which >= 0
+        ends[have] = ch[which[have], 1:]
+    cols = ["ABCUVW".index(a) for a in ip.enamed]
+    end = np.ascontiguousarray(ends[:, cols])
+    start = np.empty_like(end)
+    start[0] = 0.0  # the extra axes start at 0 (machine coordinates)
+    start[1:] = end[:-1]
+    return {"extra_axes": ip.enamed, "extra_start": start, "extra_end": end}
 
 
 def active_offsets(ip) -> dict:
@@ -77,4 +97,5 @@ def active_offsets(ip) -> dict:
         "g92_offset_mm": [float(v) for v in ip.g92],
         "tool_length_offset_mm": [float(v) for v in ip.tool],
         "tool": int(ip.current_tool),
+        "rotation_deg": float(ip.rotation),
     }

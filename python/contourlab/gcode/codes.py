@@ -95,14 +95,8 @@ M_UNSUPPORTED = {
 }
 M_MAX_PER_LINE = 4  # rs274ngc MAX_EMS
 
-WORD_FEATURES = {
-    "A": "rotary axis A (the path has X, Y, Z only)",
-    "B": "rotary axis B (the path has X, Y, Z only)",
-    "C": "rotary axis C (the path has X, Y, Z only)",
-    "U": "axis U (the path has X, Y, Z only)",
-    "V": "axis V (the path has X, Y, Z only)",
-    "W": "axis W (the path has X, Y, Z only)",
-}
+#: Words of the extra axes (A B C rotary in degrees, U V W linear), moved with trivial kinematics.
+EXTRA_AXIS_WORDS = frozenset("ABCUVW")
 
 PLANE_NAMES = {2: "XY", 1: "XZ", 0: "YZ"}
 # In-plane axis pair (first, second) per plane normal, ordered so that first x second = normal

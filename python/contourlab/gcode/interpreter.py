@@ -3,7 +3,14 @@
 State is kept in machine millimetres: ``pos`` is where the machine is, ``origin`` the active
 work offset (G54-G59.3), ``g92`` the G92/G52 offset, ``tool`` the tool length offset; a program
 coordinate is ``(pos - origin - g92 - tool) / scale``. ``off`` is the sum of the three offsets,
-the one number the fast path needs per axis.
+the one number the fast path needs per axis. A coordinate system rotated by G10 L2 R turns the
+program's X Y (G92 included) about its origin, as LinuxCNC's canon does:
+``pos_xy = rot(R) (program_xy scale + g92_xy) + origin_xy + tool_xy``; the fast path is off then.
+
+The extra axes A B C (degrees, never scaled by G20) and U V W (mm) are kept apart, in ``epos``,
+``eorigin`` and ``eg92`` (six entries, ABCUVW order), so that X Y Z programs pay nothing for them:
+a block that moves them records its extras' end in ``echanges`` (block index and six values),
+and every later block carries the same until the next change.
 
 Order within a line, after all of it has been read and its parameter settings made: comment
 and message, feed mode, F, S, T, M62-M68, M6/M61, M3-M5, M70-M73, M7-M9, M48-M53, M100-M199, G4,
@@ -21,7 +28,7 @@ from pathlib import Path
 from ..program import ARC_CCW, ARC_CW, DWELL, LINE, RAPID, STOP
 from .arcs import arc_center, check_arc_words
 from .codes import (CYCLES, G_AXIS_USERS, G_CACHE, G_SUPPORTED, G_UNSUPPORTED, G_WARN, M_CACHE, M_GROUPS,
-                    M_MAX_PER_LINE, M_UNSUPPORTED, M_WARN, MM_PER_INCH, WORD_FEATURES, gname)
+                    M_MAX_PER_LINE, M_UNSUPPORTED, M_WARN, MM_PER_INCH, EXTRA_AXIS_WORDS, gname)
 from .cycles import run_cycle
 from .expressions import check_integer
 from .owords import Flow, Source
@@ -90,6 +97,7 @@ class Interpreter:
         self.ijk_absolute = False
         self.inverse_time = False
         self.feed_rate = 0.0  # mm/min, physical; zero means unset, as in rs274ngc
+        self.feed_scale = 1.0  # the units' scale when F was set: F itself is feed_rate / feed_scale
         self.motion_mode = 800
         self.normal = 2
         self.origin_index = 1
@@ -98,6 +106,12 @@ class Interpreter:
         self.tool = [0.0, 0.0, 0.0]
         self.tool_active = False
         self.off = [0.0, 0.0, 0.0]
+        self.rotation = 0.0  # degrees, of the active coordinate system (G10 L2 R)
+        self.epos = [0.0] * 6  # A B C (degrees) U V W (mm), machine
+        self.eorigin = [0.0] * 6
+        self.eg92 = [0.0] * 6
+        self.enamed = ""  # the extra letters the program has used, in ABCUVW order
+        self.echanges = array("d")  # per change: block index, then A B C U V W at its end
         self.retract_r_plane = False  # G98
         self.cycle_r = self.cycle_cc = self.cycle_p = self.cycle_q = 0.0
         self.cycle_i = self.cycle_j = self.cycle_k = 0.0
@@ -136,13 +150,69 @@ class Interpreter:
         self.off = [o[0] + g[0] + t[0], o[1] + g[1] + t[1], o[2] + g[2] + t[2]]
 
     def program_position(self, axis: int) -> float:
-        """Current position along ``axis`` in program units and coordinates."""
+        """Current position along ``axis`` (0-2 X Y Z, 3-8 A ... W) in program units and coordinates."""
+        if axis >= 3:
+            j = axis - 3
+            return (self.epos[j] - self.eorigin[j] - self.eg92[j]) / (1.0 if j < 3 else self.scale)
+        if self.rotation and axis < 2:
+            return self._unrotated(self.pos)[axis] / self.scale - self.g92[axis] / self.scale
         return (self.pos[axis] - self.off[axis]) / self.scale
+
+    def _unrotated(self, machine) -> list:
+        """X, Y of a machine position in the rotated system's frame before its rotation (program
+        mm plus G92), mm."""
+        t = math.radians(self.rotation)
+        c, sn = math.cos(t), math.sin(t)
+        dx = machine[0] - self.origin[0] - self.tool[0]
+        dy = machine[1] - self.origin[1] - self.tool[1]
+        return [c * dx + sn * dy, -sn * dx + c * dy]
+
+    def _rotated(self, fx: float, fy: float) -> list:
+        """Machine X, Y (mm) of a point (program mm plus G92) of the rotated system."""
+        t = math.radians(self.rotation)
+        c, sn = math.cos(t), math.sin(t)
+        return [c * fx - sn * fy + self.origin[0] + self.tool[0], sn * fx + c * fy + self.origin[1] + self.tool[1]]
 
     def to_machine(self, prog) -> list:
         """Program coordinates (program units) -> machine mm."""
         s, off = self.scale, self.off
+        if self.rotation:
+            g = self.g92
+            x, y = self._rotated(prog[0] * s + g[0], prog[1] * s + g[1])
+            return [x, y, prog[2] * s + off[2]]
         return [prog[0] * s + off[0], prog[1] * s + off[1], prog[2] * s + off[2]]
+
+    def extra_target(self, ew: dict, machine_coordinates: bool = False) -> list:
+        """Machine position of the extra axes (A B C degrees, U V W mm) after a move with the
+        extra axis words ``ew`` (letter -> value in program units), in the current distance mode."""
+        out = list(self.epos)
+        for letter, value in ew.items():
+            j = "ABCUVW".index(letter)
+            scale = 1.0 if j < 3 else self.scale
+            if machine_coordinates:
+                out[j] = value * scale
+            elif self.absolute:
+                out[j] = value * scale + self.eorigin[j] + self.eg92[j]
+            else:
+                out[j] = self.epos[j] + value * scale
+        for j, value in enumerate(out):
+            if not -MAX_COORDINATE_MM <= value <= MAX_COORDINATE_MM:
+                letter = "ABCUVW"[j]
+                raise LineError(f"coordinate out of range: {letter} beyond ±{MAX_COORDINATE_MM:g} or not finite",
+                                (("L", letter, 1), ("AXIS",)))
+        return out
+
+    def move_extras(self, target) -> None:
+        """The block just emitted ends with the extra axes at ``target`` (six values)."""
+        if target != self.epos:
+            self.echanges.append(float(self.nblk - 1))
+            self.echanges.extend(target)
+            self.epos = list(target)
+
+    def name_extras(self, ew: dict) -> None:
+        """The program uses these extra axis letters (it has them, moved or not)."""
+        if any(letter not in self.enamed for letter in ew):
+            self.enamed = "".join(a for a in "ABCUVW" if a in self.enamed or a in ew)
 
     def move_program(self, kind: int, prog) -> None:
         """A G0 (kind 0) or G1 (kind 10) move to a point in program coordinates."""
@@ -303,8 +373,11 @@ class Interpreter:
         """Make coordinate system ``index`` (1 = G54 ... 9 = G59.3) active."""
         self.origin_index = index
         base = 5201 + 20 * index
-        self.origin = [self.params.values[base + a] for a in range(3)]
-        self.params.values[5220] = float(index)
+        values = self.params.values
+        self.origin = [values[base + a] for a in range(3)]
+        self.eorigin = [values[base + 3 + j] for j in range(6)]
+        self.rotation = values[base + 9]
+        values[5220] = float(index)
         self.update_offsets()
 
     def _tool_entry(self, number: int, what: str, keys):
@@ -356,8 +429,7 @@ class Interpreter:
             "_feed_hold": lambda: 0.0,
             "_feed": lambda: self.feed_rate / self.scale, "_rpm": lambda: self.speed,
             "_x": pos(0), "_y": pos(1), "_z": pos(2),
-            "_a": lambda: 0.0, "_b": lambda: 0.0, "_c": lambda: 0.0,
-            "_u": lambda: 0.0, "_v": lambda: 0.0, "_w": lambda: 0.0,
+            "_a": pos(3), "_b": pos(4), "_c": pos(5), "_u": pos(6), "_v": pos(7), "_w": pos(8),
             "_abs_x": lambda: self.pos[0] / self.scale, "_abs_y": lambda: self.pos[1] / self.scale,
             "_abs_z": lambda: self.pos[2] / self.scale,
             "_current_tool": lambda: float(self.current_tool), "_current_pocket": lambda: float(self.current_tool),
@@ -384,8 +456,8 @@ class Interpreter:
         self._apply_settings(block.settings)
         if not block.words:
             return None
-        v, gl, ml, bad = collect(block.words)
-        self.execute(v, gl, ml, bad)
+        v, gl, ml, extra = collect(block.words)
+        self.execute(v, gl, ml, extra)
         return None
 
     def _apply_settings(self, settings) -> None:
@@ -395,9 +467,11 @@ class Interpreter:
         for target, value, _ in settings:
             params.assign(target, value)
 
-    def execute(self, v: dict, gl, ml, bad_word) -> None:
-        """Run one block of collected words (program units) in LinuxCNC's order."""
+    def execute(self, v: dict, gl, ml, extra) -> None:
+        """Run one block of collected words (program units) in LinuxCNC's order; ``extra`` is
+        true when the block has words of the extra axes A B C U V W."""
         x, y, z = v.get("X"), v.get("Y"), v.get("Z")
+        ew = {a: v[a] for a in "ABCUVW" if a in v} if extra else None
         polar = "@" in v or "^" in v
         # ---- G codes into modal groups
         groups = {}
@@ -424,8 +498,6 @@ class Interpreter:
         g_motion = groups.get(1)
         g_mode0 = groups.get(0)
         g_tlo = groups.get(8)
-        if bad_word is not None:
-            raise LineError(f"{WORD_FEATURES[bad_word]} is not supported", (("L", bad_word, 1),))
         # ---- M codes into modal groups
         mg = {}
         user_m = None
@@ -456,7 +528,7 @@ class Interpreter:
         m_override = mg.get(9)
 
         # ---- which code the axis words belong to (rs274ngc enhance_block)
-        axis_flag = x is not None or y is not None or z is not None or polar
+        axis_flag = x is not None or y is not None or z is not None or polar or extra
         if polar:
             if x is not None or y is not None:
                 raise LineError("Cannot use polar coordinates (@, ^) with X or Y words", (("AXIS",),))
@@ -563,6 +635,7 @@ class Interpreter:
                 self.feed_rate = 0.0  # rs274ngc convert_feed_mode: G94 clears the feed rate
         if vf is not None and not self.inverse_time:
             self.feed_rate = vf * self.scale
+            self.feed_scale = self.scale
         if vs is not None:
             self.speed = vs
         if vt is not None:
@@ -667,7 +740,15 @@ class Interpreter:
                               self.pos[2] if z is None else z * s]
                 else:
                     target = self._target(x, y, z)
-                self.emit(mtb, target)
+                if ew:
+                    etarget = self.extra_target(ew, g_mode0 == 530)
+                    self.name_extras(ew)
+                    before = self.pos
+                    self.emit(mtb, target)
+                    self._angular_feed(mtb, before, target, etarget)
+                    self.move_extras(etarget)
+                else:
+                    self.emit(mtb, target)
         elif is_arc:
             check_arc_words(ijk_flag, vr, self.normal, x, y, z, motion_keys)
             if self.inverse_time:
@@ -683,8 +764,23 @@ class Interpreter:
             end = self._target(x, y, z)
             if not all(-MAX_COORDINATE_MM <= c <= MAX_COORDINATE_MM for c in end):
                 out_of_range(end)
-            center = arc_center(mtb, self.normal, self.pos, end, (vi, vj, vk) if ijk_flag else (None,) * 3,
-                                vr, self.ijk_absolute, self.scale, self.inch, self.off, motion_keys)
+            ijk = (vi, vj, vk) if ijk_flag else (None,) * 3
+            if self.rotation:
+                if self.normal != 2:
+                    raise LineError(f"{'G18 (XZ)' if self.normal == 1 else 'G19 (YZ)'} arcs in a coordinate "
+                                    "system rotated by G10 L2 R (an arc in a tilted plane) are not supported",
+                                    motion_keys)
+                # The arc in the system's own frame (program mm plus G92), then turned with it.
+                g = self.g92
+                frame_off = [g[0], g[1], self.off[2]]
+                fs = self._unrotated(self.pos) + [self.pos[2]]
+                fe = self._unrotated(end) + [end[2]]
+                fc = arc_center(mtb, self.normal, fs, fe, ijk, vr, self.ijk_absolute, self.scale, self.inch,
+                                frame_off, motion_keys)
+                center = self._rotated(fc[0], fc[1]) + [fc[2]]
+            else:
+                center = arc_center(mtb, self.normal, self.pos, end, ijk, vr, self.ijk_absolute, self.scale,
+                                    self.inch, self.off, motion_keys)
             self.rec.extend((ARC_CW if mtb == 20 else ARC_CCW, end[0], end[1], end[2],
                              math.nan if self.inverse_time else self.feed_rate / 60.0, self.line, self.normal))
             self.arcs.extend((self.nblk, center[0], center[1], center[2], turns))
@@ -692,9 +788,16 @@ class Interpreter:
                 self.extras.extend((self.nblk, 1.0, 60.0 / vf))
             self.nblk += 1
             self.pos = end
+            if ew:
+                self.name_extras(ew)
+                self.move_extras(self.extra_target(ew))
             self._end_cycle_series()
             self.motion_mode = mtb
         elif is_cycle:
+            if ew:
+                letter = next(iter(ew))
+                raise LineError(f"Cannot put {'an' if letter in 'AU' else 'a'} {letter} in canned cycle",
+                                (("L", letter, 1),))
             run_cycle(self, mtb, v)
         elif mtb == 800:
             self._end_cycle_series()
@@ -721,12 +824,33 @@ class Interpreter:
             t = t0 + math.radians(angle or 0.0)
         return r * math.cos(t), r * math.sin(t)
 
+    def _angular_feed(self, mtb: int, before, target, etarget) -> None:
+        """LinuxCNC reads F as degrees per minute for a move of rotary axes alone (X Y Z U V W
+        still): unscaled by G20. The block just emitted gets that feed (deg/s)."""
+        if mtb != 10 or self.inverse_time or self.feed_scale == 1.0:
+            return
+        if target != before or etarget[3:] != self.epos[3:] or etarget[:3] == self.epos[:3]:
+            return
+        self.rec[-3] = self.feed_rate / self.feed_scale / 60.0
+
     def _end_cycle_series(self) -> None:
         self.cycle_il_flag = False
 
     def _target(self, x, y, z) -> list:
         """Machine target of axis words (program units) in the current distance mode."""
         s, off, p = self.scale, self.off, self.pos
+        if self.rotation and (x is not None or y is not None):
+            # Through the rotated frame: a missing word keeps the program coordinate, not the
+            # machine one.
+            px, py = self.program_position(0), self.program_position(1)
+            if self.absolute:
+                tx, ty = px if x is None else x, py if y is None else y
+            else:
+                tx, ty = px + (x or 0.0), py + (y or 0.0)
+            g = self.g92
+            mx, my = self._rotated(tx * s + g[0], ty * s + g[1])
+            mz = p[2] if z is None else (z * s + off[2] if self.absolute else p[2] + z * s)
+            return [mx, my, mz]
         if self.absolute:
             return [p[0] if x is None else x * s + off[0], p[1] if y is None else y * s + off[1],
                     p[2] if z is None else z * s + off[2]]
@@ -774,47 +898,71 @@ class Interpreter:
         s = self.scale
         values = self.params.values
         words = (x, y, z)
+        ew = {a: v[a] for a in "ABCUVW" if a in v}
+        if ew:
+            self.name_extras(ew)
         if code == 100:
             self._g10(v, words)
         elif code in (280, 300):
             base = 5161 if code == 280 else 5181
             home = [values[base + a] for a in range(3)]
+            ehome = [values[base + 3 + j] for j in range(6)]
             if axis_flag:
                 middle = self._target(x, y, z)
+                emiddle = self.extra_target(ew)
                 self.emit(0, middle)
+                self.move_extras(emiddle)
                 self.emit(0, [home[a] if words[a] is not None else middle[a] for a in range(3)])
+                self.move_extras([ehome[j] if "ABCUVW"[j] in ew else emiddle[j] for j in range(6)])
             else:
                 self.emit(0, home)
+                if ehome != self.epos:  # every axis goes home, the extras too
+                    self.name_extras({a: 0.0 for a, h, p in zip("ABCUVW", ehome, self.epos) if h != p})
+                    self.move_extras(ehome)
             self._end_cycle_series()
         elif code in (281, 301):
             base = 5161 if code == 281 else 5181
             for a in range(3):
                 values[base + a] = self.pos[a]
+            for j in range(6):
+                values[base + 3 + j] = self.epos[j]
         elif code in (520, 920):
             if not axis_flag:
                 raise LineError(f"All axes missing with {gname(code)}", (("G", code),))
+            frame = self._unrotated(self.pos) if self.rotation and code == 920 else None
             for a in range(3):
                 if words[a] is None:
                     continue
                 if code == 920:
-                    self.g92[a] = self.pos[a] - self.origin[a] - self.tool[a] - words[a] * s
+                    if frame is not None and a < 2:
+                        self.g92[a] = frame[a] - words[a] * s  # G92 sits inside the rotation
+                    else:
+                        self.g92[a] = self.pos[a] - self.origin[a] - self.tool[a] - words[a] * s
                 else:
                     self.g92[a] = words[a] * s
                 values[5211 + a] = self.g92[a]
+            for letter, word in ew.items():
+                j = "ABCUVW".index(letter)
+                ws = word * (1.0 if j < 3 else s)
+                self.eg92[j] = self.epos[j] - self.eorigin[j] - ws if code == 920 else ws
+                values[5214 + j] = self.eg92[j]
             values[5210] = 1.0
             self.update_offsets()
         elif code == 921:
             self.g92 = [0.0, 0.0, 0.0]
+            self.eg92 = [0.0] * 6
             for a in range(9):
                 values[5211 + a] = 0.0
             values[5210] = 0.0
             self.update_offsets()
         elif code == 922:
             self.g92 = [0.0, 0.0, 0.0]
+            self.eg92 = [0.0] * 6
             values[5210] = 0.0
             self.update_offsets()
         elif code == 923:
             self.g92 = [values[5211 + a] for a in range(3)]
+            self.eg92 = [values[5214 + j] for j in range(6)]
             values[5210] = 1.0
             self.update_offsets()
 
@@ -835,18 +983,45 @@ class Interpreter:
             if not 0 <= p_int <= 9:
                 raise LineError(f"P value out of range with G10 L{l_word} (P0 is the active system, P1 to P9 "
                                 "are G54 to G59.3)", (("L", "P", 1),))
-            if v.get("R") not in (None, 0.0):
-                raise LineError("coordinate system rotation (G10 L2 R) is not supported", (("L", "R", 1),))
             index = self.origin_index if p_int == 0 else p_int
             base = 5201 + 20 * index
-            for a in range(3):
+            values = self.params.values
+            if v.get("R") is not None:
+                if l_word == 20:
+                    raise LineError("R not allowed in G10 L20", (("L", "R", 1),))
+                values[base + 9] = v["R"]  # degrees, about the system's Z
+            rotation = values[base + 9]
+            first = 0
+            if l_word == 20 and rotation and (words[0] is not None or words[1] is not None):
+                # LinuxCNC's rule in the rotated frame: the new origin puts the current point
+                # at the given X Y of the system (a missing one keeps its current value).
+                t = math.radians(rotation)
+                c, sn = math.cos(t), math.sin(t)
+                dx = self.pos[0] - values[base] - self.tool[0]
+                dy = self.pos[1] - values[base + 1] - self.tool[1]
+                fx, fy = c * dx + sn * dy, -sn * dx + c * dy
+                if words[0] is not None:
+                    fx = words[0] * s + self.g92[0]
+                if words[1] is not None:
+                    fy = words[1] * s + self.g92[1]
+                values[base] = self.pos[0] - self.tool[0] - (c * fx - sn * fy)
+                values[base + 1] = self.pos[1] - self.tool[1] - (sn * fx + c * fy)
+                first = 2
+            for a in range(first, 3):
                 if words[a] is None:
                     continue
                 if l_word == 2:
                     value = words[a] * s
                 else:
                     value = self.pos[a] - self.g92[a] - self.tool[a] - words[a] * s
-                self.params.values[base + a] = value
+                values[base + a] = value
+            ew = {a: v[a] for a in "ABCUVW" if a in v}
+            if ew:
+                self.name_extras(ew)
+                for letter, word in ew.items():
+                    j = "ABCUVW".index(letter)
+                    ws = word * (1.0 if j < 3 else s)
+                    values[base + 3 + j] = ws if l_word == 2 else self.epos[j] - self.eg92[j] - ws
             if index == self.origin_index:
                 self.select_origin(index)
             return
@@ -875,9 +1050,11 @@ class ProgramEnd(Exception):
 
 
 def collect(words):
-    """Exact-path words ``(LETTER, value, col)`` -> (values by letter, G codes, M codes, bad letter)."""
+    """Exact-path words ``(LETTER, value, col)`` -> (values by letter, G codes, M codes, whether
+    there are words of the extra axes A B C U V W)."""
     v = {}
-    gl = ml = bad = None
+    gl = ml = None
+    bad = False
     acc = 0.0
     for letter, value, _ in words:
         if letter == "G":
@@ -891,10 +1068,9 @@ def collect(words):
                 ml = [value]
             else:
                 ml.append(value)
-        elif letter in WORD_FEATURES:
-            if bad is None:
-                bad = letter
         else:
+            if letter in EXTRA_AXIS_WORDS:
+                bad = True
             if letter in v:
                 if letter in "@^":
                     raise LineError(f"Multiple {letter} words on one line", (("L", letter, 2),))
@@ -914,7 +1090,8 @@ def collect_plain(words):
     """Plain-path words ``(letter, text)`` -> as :func:`collect`; ValueError sends the line to the
     exact reader (text that is not a clean number, an N or O word)."""
     v = {}
-    gl = ml = bad = None
+    gl = ml = None
+    bad = False
     acc = 0.0
     g_cache, m_cache = G_CACHE, M_CACHE
     first = True
@@ -943,11 +1120,9 @@ def collect_plain(words):
                 raise ValueError  # the exact reader reports the number's format
         elif up == "O":
             raise ValueError
-        elif up in WORD_FEATURES:
-            float(vs)
-            if bad is None:
-                bad = up
         else:
+            if up in EXTRA_AXIS_WORDS:
+                bad = True
             if up in v:
                 raise LineError(f"Multiple {up} words on one line", (("L", up, 2),))
             f = float(vs)

@@ -68,7 +68,7 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
         cx, cy, cz = ip.pos
         feed_rate = ip.feed_rate
         motion_mode = ip.motion_mode
-        scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time, ip.normal
+        scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time or ip.rotation, ip.normal
         ox, oy, oz = ip.off
         nblk = ip.nblk
         lineno = start
@@ -77,7 +77,7 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
             for lineno in range(start, n):
                 s = lines[lineno]
                 fm = fast_line(s)
-                if fm is not None and not inverse_time:
+                if fm is not None and not inverse_time:  # (also set while a rotation is active)
                     # The optimistic path: anything that would need a check to fail, or a mode
                     # this path does not model, falls through to the general path below, which
                     # redoes the line from scratch (nothing has been changed yet).
@@ -118,6 +118,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                     continue
                 # ---- the general path: hand the state to the interpreter
                 ip.pos = [cx, cy, cz]
+                if feed_rate != ip.feed_rate:
+                    ip.feed_scale = scale  # an F of this path, in these units (rotary feeds need it)
                 ip.feed_rate = feed_rate
                 ip.motion_mode = motion_mode
                 ip.nblk = nblk
@@ -136,19 +138,19 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                     words = findall(plain)
                     if words:
                         try:
-                            v, gl, ml, bad = collect_plain(words)
+                            v, gl, ml, extra = collect_plain(words)
                         except ValueError:
                             result = ip.run_exact(s, lineno)
                         else:
                             ip.line = lineno
                             ip.last_words = None
-                            ip.execute(v, gl, ml, bad)
+                            ip.execute(v, gl, ml, extra)
                 else:
                     result = ip.run_exact(s, lineno)
                 cx, cy, cz = ip.pos
                 feed_rate = ip.feed_rate
                 motion_mode = ip.motion_mode
-                scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time, ip.normal
+                scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time or ip.rotation, ip.normal
                 ox, oy, oz = ip.off
                 nblk = ip.nblk
                 if result is None or result == "skip":
@@ -163,6 +165,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                 break
             else:
                 ip.pos = [cx, cy, cz]
+                if feed_rate != ip.feed_rate:
+                    ip.feed_scale = scale
                 ip.feed_rate = feed_rate
                 ip.motion_mode = motion_mode
                 ip.nblk = nblk
