@@ -18,8 +18,8 @@ count towards the figure; the others are listed with the reason they are not one
 
 The program's own directory is its subroutine path (LinuxCNC's SUBROUTINE_PATH of the sample
 configurations points at ``nc_files``, the folder given here). A program that moves A, B, C, U,
-V or W is checked on a machine file with exactly the axes it moves (mill-xyz's X axis repeated),
-as LinuxCNC would run it on a machine with those axes.
+V or W is checked on a machine file with X, Y, Z and those axes (mill-xyz's, its X axis's for the
+extra ones), as LinuxCNC would run it on a machine that has them; at most six axes, as the core.
 
 The figure is printed last: ``accepted N of M complete mill programs (P %)``, then each refused
 program with its first error line. ``--all`` also lists the accepted ones and the programs that
@@ -58,6 +58,12 @@ KNOWN = {
     "retval.ngc": ("config", "needs the remap configuration (remapped codes return values)"),
     "roparams.ngc": ("broken", "writes read-only parameters on purpose to show the error"),
     "mmount.ngc": ("config", "needs a configuration with a probe and its subroutines"),
+    "x-trim.ngc": ("config", "for the plasma-5i20 configuration: its touchoff.ngc probes (G38.2)"),
+    "nestedcall.ngc": ("broken", "LinuxCNC refuses it too: 'callsub' is no O-word command"),
+    "bad_spirals_1.ngc": ("broken", "LinuxCNC refuses it too: an arc whose end radius differs from its "
+                          "start radius by 55 % (the radius rule)"),
+    "spiral_aggressive.ngc": ("broken", "LinuxCNC refuses it too: an arc whose end radius differs from its "
+                              "start radius by 90 % (the radius rule)"),
 }
 
 _LATHE = re.compile(r"(?<![A-Z0-9.#<_])G\s*0*(7|8|33(\.1)?|76|70|71|72|96)(?![0-9.])", re.I)
@@ -67,7 +73,7 @@ _SUB = re.compile(r"^\s*(?:n\s*[0-9.]+\s*)?o\s*(<[^>]*>|[0-9]+)\s*sub\b", re.I)
 _ENDSUB = re.compile(r"^\s*(?:n\s*[0-9.]+\s*)?o\s*(<[^>]*>|[0-9]+)\s*endsub\b", re.I)
 _COMMENT = re.compile(r"\([^)]*\)|;.*$")
 _MOTION_WORD = re.compile(r"[XYZABCUVW]\s*[-+.\[#0-9]", re.I)
-_EXTRA_AXES = re.compile(r"(?<![A-Z#<_])([ABCUVW])\s*[-+.\[#0-9]", re.I)
+
 
 
 def _code_lines(text: str):
@@ -118,12 +124,15 @@ def classify(path: Path, root: Path) -> tuple[str, str]:
 
 
 def _extra_axes(path: Path) -> str:
-    text = path.read_text(encoding="utf-8", errors="replace")
-    letters = set()
-    for line in _code_lines(text):
-        for m in _EXTRA_AXES.finditer(line.upper()):
-            letters.add(m.group(1))
-    return "".join(a for a in "ABCUVW" if a in letters)
+    """The extra axes (of ABCUVW) the program moves, read by the front end itself ("" when it
+    moves none, or cannot be read: check then reports why)."""
+    from contourlab.gcode import parse_file
+
+    try:
+        program = parse_file(str(path), subroutine_path=[str(path.parent)])
+    except Exception:  # noqa: BLE001 - check reports it
+        return ""
+    return "".join(a for a in program.axes_used if a in "ABCUVW")
 
 
 def _machine_file(axes: str, folder: str) -> str:
@@ -132,6 +141,7 @@ def _machine_file(axes: str, folder: str) -> str:
 
     base = Machine.preset("mill-xyz")
     x = base.axes[0]
+    axes = axes[: 6 - 3]
     name = Path(folder) / f"mill-xyz{axes.lower()}.toml"
     if name.exists():
         return str(name)

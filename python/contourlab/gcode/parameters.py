@@ -29,7 +29,7 @@ class Parameters:
     predefined : dict of str -> callable
         Read-only global names (without their ``_``... with it, lower case) and how to compute them.
     position : callable
-        ``position(axis)`` -> current position in program units, for #5420-#5422.
+        ``position(axis)`` -> current position in program units, for #5420-#5428 (X ... W).
     """
 
     def __init__(self, predefined, position):
@@ -41,7 +41,7 @@ class Parameters:
 
     def numbered(self, index: int) -> float:
         """Value of #index (an int in range)."""
-        if 5420 <= index <= 5422:
+        if 5420 <= index <= 5428:
             return self.position(index - 5420)
         return self.values[index]
 
