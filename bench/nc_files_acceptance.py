@@ -8,8 +8,9 @@ Every ``*.ngc`` file below the folders is classified, then checked with the real
 (``contourlab check PROGRAM``, in worker processes, 60 s each). Only *complete mill programs*
 count towards the figure; the others are listed with the reason they are not one:
 
-- ``lathe``: a lathe program (G7/G8 diameter mode, G33/G33.1 threading, G76, G70-G72, G96
-  constant surface speed, or a file under a ``lathe`` folder);
+- ``lathe``: a lathe program (G7/G8 diameter mode, G33 threading, G76, G70-G72, G96 constant
+  surface speed, or a file under a ``lathe`` folder); rigid tapping (G33.1) and feed per
+  revolution (G95) are mill operations: such programs count, and are refused;
 - ``config``: needs a particular LinuxCNC configuration: HAL pins or INI values
   (``#<_hal[...]>``, ``#<_ini[...]>``), probing (G38.x needs a probe input), remapped codes,
   PlasmaC's components, a tool changer's M6 remap, or LinuxCNC's own sample tool table;
@@ -47,17 +48,13 @@ _TIMEOUT_S = 60
 KNOWN = {
     "bad-no-feed-rate.ngc": ("broken", "LinuxCNC test program that must be rejected (no feed rate)"),
     "bad-no-ijr.ngc": ("broken", "LinuxCNC test program that must be rejected (arc without I, J, K or R)"),
-    "testm6fail.ngc": ("broken", "tests a failing M6 remap (its comment says the toolchange aborts)"),
+    "testm6fail.ngc": ("config", "needs iocontrol v2 with a faulted tool changer (its comments say so)"),
     "m6remap.ngc": ("config", "needs the remap configuration (M6 remapped to a subroutine)"),
-    "m6demo.ngc": ("config", "needs a tool changer configuration (T/M6 with the sample tool table)"),
-    "m61demo.ngc": ("config", "needs the sample tool table (M61 Q sets tools it lists)"),
-    "m250.ngc": ("config", "M250 is a remapped code of the remap sample configuration"),
-    "m75.ngc": ("config", "needs a remap configuration"),
-    "m76.ngc": ("config", "needs a remap configuration"),
-    "plasmatest.ngc": ("config", "PlasmaC test program: needs PlasmaC's HAL components"),
-    "retval.ngc": ("config", "needs the remap configuration (remapped codes return values)"),
-    "roparams.ngc": ("broken", "writes read-only parameters on purpose to show the error"),
-    "mmount.ngc": ("config", "needs a configuration with a probe and its subroutines"),
+    "m6demo.ngc": ("config", "demonstrates M6 remapped to an O-word subroutine (needs the remap INI)"),
+    "m61demo.ngc": ("config", "demonstrates M61 remapped to an O-word subroutine (needs the remap INI)"),
+    "m250.ngc": ("config", "the body of M250, a code of the remap sample configuration"),
+    "m75.ngc": ("config", "the body of M75, a code of the remap sample configuration"),
+    "m76.ngc": ("config", "the body of M76, a code of the remap sample configuration"),
     "x-trim.ngc": ("config", "for the plasma-5i20 configuration: its touchoff.ngc probes (G38.2)"),
     "nestedcall.ngc": ("broken", "LinuxCNC refuses it too: 'callsub' is no O-word command"),
     "bad_spirals_1.ngc": ("broken", "LinuxCNC refuses it too: an arc whose end radius differs from its "
@@ -66,7 +63,7 @@ KNOWN = {
                               "start radius by 90 % (the radius rule)"),
 }
 
-_LATHE = re.compile(r"(?<![A-Z0-9.#<_])G\s*0*(7|8|33(\.1)?|76|70|71|72|96)(?![0-9.])", re.I)
+_LATHE = re.compile(r"(?<![A-Z0-9.#<_])G\s*0*(7|8|33|76|70|71|72|96)(?![0-9.])", re.I)
 _PROBE = re.compile(r"(?<![A-Z0-9.#<_])G\s*0*38\.[2-5]", re.I)
 _CONFIG = re.compile(r"#<\s*_(hal|ini)\s*\[", re.I)
 _SUB = re.compile(r"^\s*(?:n\s*[0-9.]+\s*)?o\s*(<[^>]*>|[0-9]+)\s*sub\b", re.I)
@@ -206,7 +203,8 @@ def main(argv=None) -> int:
         for path in sorted(root.rglob("*.ngc")):
             kind, reason = classify(path, root)
             axes = _extra_axes(path) if kind == "mill" else ""
-            rows.append({"program": str(path), "class": kind, "reason": reason, "axes": axes})
+            rows.append({"program": str(path), "name": f"{root.name}/{path.relative_to(root).as_posix()}",
+                         "class": kind, "reason": reason, "axes": axes})
     jobs = [(r["program"], _machine_file(r["axes"], machines) if r["axes"] else None)
             for r in rows if r["class"] == "mill"]
     with multiprocessing.get_context("fork").Pool(min(2, os.cpu_count() or 1), maxtasksperchild=50) as pool:
@@ -232,7 +230,9 @@ def main(argv=None) -> int:
     share = 100.0 * len(accepted) / len(mill) if mill else 0.0
     print(f"accepted {len(accepted)} of {len(mill)} complete mill programs ({share:.1f} %)")
     if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
+        summary = {"accepted": len(accepted), "complete_mill_programs": len(mill), "counts": counts,
+                   "programs": [{k: v for k, v in r.items() if k != "program"} for r in rows]}
+        Path(args.json).write_text(json.dumps(summary, indent=1) + "\n")
     return 0
 
 

@@ -271,3 +271,64 @@ def test_language_soup_gives_gcode_errors_or_valid_programs(lines, edits):
         assert np.isfinite(program.end).all()
         build_path(program)
     assert time.perf_counter() - t0 < 5.0
+
+
+_AXES_LINES = [
+    "G0 X1 A10", "G1 X2 Y1 B-20 F100", "G1 A30", "G1 U1 V2 W3 F50", "G0 C720", "G91 G1 A5 U0.5 F10", "G90",
+    "G92 A0 U1", "G92.1", "G92.2", "G92.3", "G52 B5", "G10 L2 P1 A10 W2", "G10 L20 P2 C5", "G55", "G54",
+    "G10 L2 P1 X1 Y2 R30", "G10 L2 P0 R0", "G10 L2 P2 R-45", "G3 X0 Y1 I-1 J0 A90 F100", "G2 X1 Y0 R1 W1",
+    "G18 G2 X1 Z1 I1 K0", "G17", "G19", "G28.1", "G28 A0", "G30 U1", "G53 G0 A0 V0", "G81 X1 Y1 Z-1 R1 A1 F10",
+    "G0 Z5", "G81 X2 Y2 Z-1 R1 F10", "G80", "G20", "G21", "G93 G1 A10 F2", "G94 F100", "G1 @1 ^45 A1 F100",
+    "#1 = #5423", "G0 X[#5420 + 1] A[#<_a> + 1]", "G0 A1e308", "G43.1 Z1 A1", "G0 A-1 B-1 C-1 U-1 V-1 W-1",
+]
+
+
+@settings(max_examples=400, deadline=3000, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(_AXES_LINES), max_size=25),
+       st.lists(st.tuples(st.integers(0, 24), st.text(alphabet=_ALPHABET + "ABCUVWabcuvw", min_size=1, max_size=3)),
+                max_size=3))
+def test_extra_axes_and_rotation_soup_gives_gcode_errors_or_valid_programs(lines, edits):
+    # extra axes, offsets on them and rotated systems in any order, with junk: only GCodeErrors
+    # on real lines (or, planning, PlanningErrors), never another exception; a valid program's
+    # extras are finite and its path and plan are built on a machine with the axes it moves
+    from contourlab.errors import PlanningError
+    from contourlab.machine import Axis, Machine
+    from contourlab.planner import plan
+
+    for at, junk in edits:
+        if at < len(lines):
+            lines[at] = lines[at][: len(junk)] + junk + lines[at][len(junk):]
+    text = "\n".join(lines) + "\n"
+    try:
+        program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
+    except GCodeError as exc:
+        assert 1 <= exc.line <= text.count("\n") + 1, str(exc)
+        assert exc.column >= 1, str(exc)
+        return
+    assert np.isfinite(program.end).all() and np.isfinite(program.extra_end).all()
+    assert program.extra_end.shape == (len(program), len(program.extra_axes))
+    build_path(program)
+    moved = "".join(a for a in program.axes_used if a in "ABCUVW")[:3]
+    base = Machine.preset("mill-xyz")
+    machine = base.replace(axes=tuple(base.axes) + tuple(Axis(name=a, max_velocity=500.0, max_acceleration=2000.0)
+                                                         for a in moved))
+    try:
+        plan(program, machine)
+    except PlanningError as exc:
+        assert exc.line >= 1, str(exc)
+
+
+@settings(max_examples=150, deadline=3000)
+@given(st.lists(st.sampled_from(_AXES_LINES[:21]), min_size=1, max_size=20))
+def test_extra_axes_programs_are_the_same_through_the_exact_lexer(lines):
+    text = "G21 G90 G17 F100\n" + "\n".join(lines) + "\n"
+    slashed = "\n".join("/" + line for line in text.split("\n") if line)
+    a, ea = _outcome(text)
+    b, eb = _outcome(slashed, block_delete=False)
+    assert (a is None) == (b is None), (ea, eb)
+    if a is None:
+        assert ea.line == eb.line, (str(ea), str(eb))
+        return
+    assert a.extra_axes == b.extra_axes
+    for name in ("motion", "start", "end", "center", "feed", "line", "extra_start", "extra_end"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
