@@ -288,3 +288,43 @@ TEST_CASE("spiral arc length equals the closed form") {
     CHECK_NEAR(a.length, exact, 1e-12 * exact);
     CHECK_NEAR((a.point(a.length) - Vector3(-10.5, 0, 0)).norm(), 0.0, 0.0);
 }
+
+namespace {
+// Joint-space distance from (p, q) to a path with extras, by dense sampling of every segment.
+double brute_force_joint(const Path& path, const Vector3& p, const std::vector<double>& q) {
+    double best = std::numeric_limits<double>::infinity();
+    const int n = 200000;
+    for (int i = 0; i < path.size(); ++i) {
+        const double length = path.segment(i).length;
+        for (int k = 0; k <= n; ++k) {
+            const double s = length * k / n;
+            double d2 = (path.point(i, s) - p).squaredNorm();
+            for (int j = 0; j < path.extra_count(); ++j) d2 += std::pow(path.extra(i, j, s) - q[static_cast<std::size_t>(j)], 2);
+            best = std::min(best, std::sqrt(d2));
+        }
+    }
+    return best;
+}
+}  // namespace
+
+TEST_CASE("extra coordinates: linear in arc length, joint-space nearest point on lines and arcs") {
+    // A line with A and W moving, then a half circle with A moving: extras (A, W) = coordinates 3, 8.
+    std::vector<Segment> segs{Segment::make_line(Vector3(0, 0, 0), Vector3(10, 0, 0)),
+                              Segment::make_arc(Vector3(10, 0, 0), Vector3(-10, 0, 0), Vector3(0, 0, 0), 2, false, 0)};
+    const Path path(segs, {3, 8}, {0, 0, 90, -4, /* arc */ 90, -4, 270, -4});
+    CHECK(path.extra_count() == 2);
+    CHECK(path.extra_slot(3) == 0 && path.extra_slot(8) == 1 && path.extra_slot(4) == -1);
+    CHECK_NEAR(path.extra(0, 0, 5.0), 45.0, 1e-12);
+    CHECK_NEAR(path.extra(0, 1, 2.5), -1.0, 1e-12);
+    CHECK_NEAR(path.extra_rate(1, 0), 180.0 / (10 * kPi), 1e-12);
+    const Vector3 points[] = {Vector3(3, 4, 1), Vector3(-2, 8, -3), Vector3(12, -1, 2), Vector3(0, 0, 0)};
+    const std::vector<double> extras[] = {{30, -2}, {200, 0}, {80, -10}, {270, -4}};
+    for (int t = 0; t < 4; ++t) {
+        const FootPoint f = path.nearest_on_stretch(points[t], {0, 0.0}, {1, path.segment(1).length}, kAllRoles,
+                                                    extras[t].data());
+        CHECK_NEAR(f.distance, brute_force_joint(path, points[t], extras[t]), 1e-5);
+    }
+    // Without the point's extras, X Y Z alone decide.
+    const FootPoint xyz = path.nearest_on_stretch(Vector3(5, 1, 0), {0, 0.0}, {1, 0.0}, kAllRoles);
+    CHECK_NEAR(xyz.distance, 1.0, 1e-12);
+}
