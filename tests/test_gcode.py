@@ -399,7 +399,6 @@ def test_validation_errors(text, line, col, message):
     ("G42.1 D2", 1, "dynamic cutter radius compensation (G42.1)"),
     ("G38.2 Z-5 F10", 1, "probing (G38.2)"),
     ("G33 Z-5 K1", 1, "spindle-synchronized motion (G33)"),
-    ("G95", 1, "feed per revolution (G95)"),
     ("G96 S100", 1, "constant surface speed (G96)"),
     ("G5 X1 Y1 I1 J1 P1 Q1", 1, "cubic spline (G5)"),
     ("G7", 1, "lathe diameter mode (G7)"),

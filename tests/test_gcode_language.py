@@ -435,3 +435,32 @@ def test_polar_coordinates_and_a_bolt_circle(tmp_path):
                     for a in range(60, 361, 60))
     same_path(tmp_path, "G0 X10 Y0 Z1\nG91 G99 G81 R0 Z-3 ^60 L6 F60\nG90 G80\n",
               "G0 X10 Y0 Z1\nF60\n" + holes)
+
+
+# ------------------------------------------------------------------- G95 feed per revolution
+
+
+def test_g95_feeds_per_revolution_of_the_programmed_spindle_speed(tmp_path):
+    # F is per revolution: at S1000, F0.01 is 10 mm/min; S and F may change in either order,
+    # and G94 goes back to units per minute with the feed cleared (LinuxCNC's convert_feed_mode).
+    a, b = same_path(tmp_path, "G21 G90\nM3 S1000\nG95 G1 X10 F0.01\nS500 G1 X20\nG94 G1 X30 F60\n",
+                     "G21 G90\nG1 X10 F10\nG1 X20 F5\nG1 X30 F60\n")
+    assert a["cycle_time_s"] == pytest.approx(b["cycle_time_s"], abs=1e-6)
+    p = parse_gcode("G20\nS100 G95 F0.1\nG1 X1\n")
+    assert p.feed[0] * 60 == pytest.approx(0.1 * 25.4 * 100)
+    assert any("G95" in w for w in p.warnings)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("G95 F0.1\nG1 X1\n", "Cannot feed with zero spindle speed in feed per rev mode"),
+    ("S100 F100\nG95\nG1 X1\n", "Cannot do G1 with zero feed rate (no F word since the start or since the last G94)"),
+    ("S100 G95 F0.1\nG94\nG2 X1 R1\n", "Cannot make arc with zero feed rate (no F word since the start or since "
+                                       "the last G94)"),
+])
+def test_g95_refusals_are_linuxcncs(text, message):
+    assert error(text).message == message
+
+
+def test_g95_state_is_saved_and_restored_by_m70_m72():
+    p = parse_gcode("S100 G95 F0.1\nM70\nG94 F50\nM72\nG1 X1\n#1=#<_units_per_rev>\nG1 X[1+#1]\n")
+    np.testing.assert_allclose(p.feed * 60, [10.0, 10.0])

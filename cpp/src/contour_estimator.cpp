@@ -72,7 +72,7 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
     const std::vector<Segment>& segments = path.segments();
     const int q = static_cast<int>(coords.size());
     unsigned seen = 0;
-    bool twice = false, extras = false;
+    bool twice = false;
     int slot[kMaxAxes];
     for (int a = 0; a < q; ++a) {
         const int c = coords[a];
@@ -81,7 +81,6 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
             twice = twice || ((seen >> c) & 1u);
             seen |= 1u << c;
         }
-        extras = extras || slot[a] >= 0;
     }
     Segment::AngleCache angle;
     for (int i = 0; i < rows; ++i) {
@@ -126,7 +125,6 @@ void FootCarrier::carry(const Path& path, const int* reference_segment, const do
             for (int a = 0; a < q; ++a) ti[a] = v[a];
         }
     }
-    (void)extras;
 }
 
 }  // namespace contourlab

@@ -42,7 +42,7 @@ G_SUPPORTED = {
     200: 6, 210: 6,
     900: 3, 910: 3,
     901: 4, 911: 4,
-    930: 5, 940: 5,
+    930: 5, 940: 5, 950: 5,
     430: 8, 431: 8, 432: 8, 490: 8,
     540: 12, 550: 12, 560: 12, 570: 12, 580: 12, 590: 12, 591: 12, 592: 12, 593: 12,
     980: 10, 990: 10,
@@ -62,7 +62,7 @@ G_UNSUPPORTED = {
     700: (1, "lathe finishing cycle"), 710: (1, "lathe roughing cycle"), 711: (1, "lathe roughing cycle"),
     720: (1, "lathe roughing cycle"), 721: (1, "lathe roughing cycle"),
     760: (1, "lathe threading cycle"),
-    950: (5, "feed per revolution"), 960: (14, "constant surface speed"),
+    960: (14, "constant surface speed"),
 }
 G_WARN = {
     400: "cutter compensation off", 610: "exact path mode", 611: "exact stop mode", 640: "path blending",

@@ -96,6 +96,10 @@ class Interpreter:
         self.absolute = True
         self.ijk_absolute = False
         self.inverse_time = False
+        # G95: F is per spindle revolution; feed_rate is then F times the programmed spindle
+        # speed (no spindle is simulated: it turns at S), kept up to date when F or S change.
+        self.per_rev = False
+        self.per_rev_feed = 0.0  # mm/rev, physical
         self.feed_rate = 0.0  # mm/min, physical; zero means unset, as in rs274ngc
         self.feed_scale = 1.0  # the units' scale when F was set: F itself is feed_rate / feed_scale
         self.motion_mode = 800
@@ -355,6 +359,7 @@ class Interpreter:
     def modal_state(self) -> dict:
         return {"scale": self.scale, "inch": self.inch, "absolute": self.absolute, "ijk": self.ijk_absolute,
                 "inverse": self.inverse_time, "feed": self.feed_rate, "normal": self.normal,
+                "per_rev": (self.per_rev, self.per_rev_feed),
                 "retract": self.retract_r_plane, "origin": self.origin_index, "spindle": self.spindle,
                 "speed": self.speed}
 
@@ -362,6 +367,7 @@ class Interpreter:
         self.scale, self.inch = state["scale"], state["inch"]
         self.absolute, self.ijk_absolute = state["absolute"], state["ijk"]
         self.inverse_time, self.feed_rate = state["inverse"], state["feed"]
+        self.per_rev, self.per_rev_feed = state["per_rev"]
         self.normal, self.retract_r_plane = state["normal"], state["retract"]
         self.spindle, self.speed = state["spindle"], state["speed"]
         if state["origin"] != self.origin_index:
@@ -414,7 +420,8 @@ class Interpreter:
             "_metric": flag(lambda: not self.inch), "_imperial": flag(lambda: self.inch),
             "_absolute": flag(lambda: self.absolute), "_incremental": flag(lambda: not self.absolute),
             "_inverse_time": flag(lambda: self.inverse_time),
-            "_units_per_minute": flag(lambda: not self.inverse_time), "_units_per_rev": lambda: 0.0,
+            "_units_per_minute": flag(lambda: not self.inverse_time and not self.per_rev),
+            "_units_per_rev": flag(lambda: self.per_rev),
             "_coord_system": lambda: float(530 + 10 * self.origin_index if self.origin_index < 7
                                            else 584 + self.origin_index),
             "_tool_offset": flag(lambda: self.tool_active),
@@ -427,7 +434,8 @@ class Interpreter:
             "_mist": lambda: 0.0, "_flood": lambda: 0.0,
             "_speed_override": lambda: 1.0, "_feed_override": lambda: 1.0, "_adaptive_feed": lambda: 0.0,
             "_feed_hold": lambda: 0.0,
-            "_feed": lambda: self.feed_rate / self.scale, "_rpm": lambda: self.speed,
+            "_feed": lambda: (self.per_rev_feed if self.per_rev else self.feed_rate) / self.scale,
+            "_rpm": lambda: self.speed,
             "_x": pos(0), "_y": pos(1), "_z": pos(2),
             "_a": pos(3), "_b": pos(4), "_c": pos(5), "_u": pos(6), "_v": pos(7), "_w": pos(8),
             "_abs_x": lambda: self.pos[0] / self.scale, "_abs_y": lambda: self.pos[1] / self.scale,
@@ -631,13 +639,25 @@ class Interpreter:
         g_feed = groups.get(5)
         if g_feed is not None:
             self.inverse_time = g_feed == 930
+            self.per_rev = g_feed == 950
             if not self.inverse_time:
-                self.feed_rate = 0.0  # rs274ngc convert_feed_mode: G94 clears the feed rate
+                self.feed_rate = 0.0  # rs274ngc convert_feed_mode: G94 and G95 clear the feed rate
+                self.per_rev_feed = 0.0
+            if self.per_rev:
+                self.note("G95", "G95 feeds per revolution of the spindle, taken to turn at its programmed speed S "
+                          f"(no spindle is simulated; first on line {self.line})")
         if vf is not None and not self.inverse_time:
-            self.feed_rate = vf * self.scale
+            if self.per_rev:
+                self.per_rev_feed = vf * self.scale
+            else:
+                self.feed_rate = vf * self.scale
             self.feed_scale = self.scale
         if vs is not None:
             self.speed = vs
+        if self.per_rev:
+            self.feed_rate = self.per_rev_feed * self.speed  # mm/min at the spindle's programmed speed
+            if self.per_rev_feed and not self.speed and (mtb in (10, 20, 30) or is_cycle):
+                raise LineError("Cannot feed with zero spindle speed in feed per rev mode", motion_keys)
         if vt is not None:
             self.selected_tool = vt
         if m_io is not None:

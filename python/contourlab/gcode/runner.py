@@ -68,7 +68,9 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
         cx, cy, cz = ip.pos
         feed_rate = ip.feed_rate
         motion_mode = ip.motion_mode
-        scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time or ip.rotation, ip.normal
+        # inverse_time: the fast path is off (also in G95 and while a rotation is active)
+        scale, absolute, normal = ip.scale, ip.absolute, ip.normal
+        inverse_time = ip.inverse_time or ip.rotation or ip.per_rev
         ox, oy, oz = ip.off
         nblk = ip.nblk
         lineno = start
@@ -77,7 +79,7 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
             for lineno in range(start, n):
                 s = lines[lineno]
                 fm = fast_line(s)
-                if fm is not None and not inverse_time:  # (also set while a rotation is active)
+                if fm is not None and not inverse_time:
                     # The optimistic path: anything that would need a check to fail, or a mode
                     # this path does not model, falls through to the general path below, which
                     # redoes the line from scratch (nothing has been changed yet).
@@ -150,7 +152,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                 cx, cy, cz = ip.pos
                 feed_rate = ip.feed_rate
                 motion_mode = ip.motion_mode
-                scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time or ip.rotation, ip.normal
+                scale, absolute, normal = ip.scale, ip.absolute, ip.normal
+                inverse_time = ip.inverse_time or ip.rotation or ip.per_rev
                 ox, oy, oz = ip.off
                 nblk = ip.nblk
                 if result is None or result == "skip":
