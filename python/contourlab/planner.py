@@ -1164,18 +1164,20 @@ def _junction_geometry_chunk(path, a, b, length, amax, deviation, slip):
     (k,), mm/s."""
     t_out = _rates(path, a, length[a])
     t_in = _rates(path, b, np.zeros(b.shape[0]))
-    if t_out.shape[1] > 3:
+    d = t_in - t_out
+    joint = t_out.shape[1] > 3
+    if joint:
         # Extra axes: the rates are not unit; the turn is the joint-space direction's.
         with np.errstate(invalid="ignore", divide="ignore"):
             u_out = np.nan_to_num(t_out / np.linalg.norm(t_out, axis=1)[:, None])
             u_in = np.nan_to_num(t_in / np.linalg.norm(t_in, axis=1)[:, None])
         cos_turn = np.clip((u_in * u_out).sum(axis=1), -1.0, 1.0)
         dn = np.linalg.norm(u_in - u_out, axis=1)
+        dv = np.linalg.norm(d, axis=1)  # the velocity change's own length, for its direction
+        del u_in, u_out
     else:
         cos_turn = np.clip((t_in * t_out).sum(axis=1), -1.0, 1.0)
-    d = t_in - t_out
-    if t_out.shape[1] <= 3:
-        dn = np.linalg.norm(d, axis=1)
+        dn = dv = np.linalg.norm(d, axis=1)
     s = np.sqrt(0.5 * (1.0 + cos_turn))  # cos(alpha / 2)
     np.abs(d, out=d)
     step = d
@@ -1185,7 +1187,7 @@ def _junction_geometry_chunk(path, a, b, length, amax, deviation, slip):
     del t_in, t_out
     with np.errstate(divide="ignore", invalid="ignore"):
         # Acceleration along the velocity change t_in - t_out, the axes' limits projected (grbl).
-        a_junction = _axis_limit(d / np.linalg.norm(d, axis=1)[:, None], amax)
+        a_junction = _axis_limit(d / dv[:, None], amax)
         # 1 - s written as (1 - cos alpha) / (2 (1 + s)) with 1 - cos alpha = |d|² / 2: no
         # cancellation for nearly straight junctions.
         one_minus_s = dn * dn / (4.0 * (1.0 + s))
