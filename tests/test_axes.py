@@ -290,3 +290,54 @@ def test_r_is_not_allowed_with_g10_l20():
 
 def test_switching_systems_switches_their_rotation(tmp_path):
     same_path(tmp_path, "G10 L2 P2 R90\nG55 G0 X1\nG54 G0 X1\n", "G0 X0 Y1\nG0 X1 Y1\n")
+
+
+# ------------------------------------------------------------------------- the limits of every axis
+
+
+def worst_ratios(planned):
+    """Largest |first difference| / (Ts v_i) and |second difference| / (Ts² a_i) of the sampled
+    reference over every axis, extras included, less the positions' rounding."""
+    m = planned.machine
+    vmax = np.array([a.max_velocity for a in m.axes])
+    amax = np.array([a.max_acceleration for a in m.axes])
+    R = planned.sample_range(0, planned.n_steps).reference
+    scale = 4.0 * np.finfo(float).eps * (np.abs(R).max() + 1.0)
+    v = (np.abs(np.diff(R, axis=0)) - scale) / m.ts
+    a = (np.abs(R[2:] - 2.0 * R[1:-1] + R[:-2]) - scale) / m.ts**2
+    return float((v / vmax).max()), float((a / amax).max())
+
+
+def random_program(rng) -> str:
+    lines = ["G21 G90 G17 F3000"]
+    for _ in range(30):
+        kind = rng.choice(["line", "rotary", "both", "arc", "rapid", "reverse"])
+        x, y, a, w = rng.uniform(-20, 20, 4)
+        if kind == "line":
+            lines.append(f"G1 X{x:.3f} Y{y:.3f}")
+        elif kind == "rotary":
+            lines.append(f"G1 A{a * 9:.3f}")
+        elif kind == "both":
+            lines.append(f"G1 X{x:.3f} A{a * 9:.3f} W{w / 4:.3f}")
+        elif kind == "arc":
+            lines.append(f"G1 X10 Y0\nG3 X-10 Y0 I-10 J0 A{a * 9:.3f} W{w / 4:.3f}")
+        elif kind == "rapid":
+            lines.append(f"G0 X{x:.3f} A{a * 9:.3f}")
+        else:
+            lines.append(f"G1 A{a * 9:.3f}\nG1 A{-a * 9:.3f}")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("profile", ["trapezoid", "scurve"])
+@pytest.mark.parametrize("seed", range(4))
+def test_the_sampled_reference_holds_every_axis_limit_extras_included(tmp_path, profile, seed):
+    # A slow rotary table (A: 90 deg/s, 400 deg/s², 8000 deg/s³) and a slow W beside fast X Y Z:
+    # the planner's limits, corners and look-ahead hold them at every sample, as the others.
+    slow = {"max_velocity": 90.0, "max_acceleration": 400.0, "max_jerk": 8000.0}
+    machine = Machine.load(str(machine_file(tmp_path, "AW", A=slow, W={"max_velocity": 20.0,
+                                                                          "max_acceleration": 150.0,
+                                                                          "max_jerk": 3000.0})))
+    machine = machine.replace(profile=profile)
+    planned = plan(parse_gcode(random_program(np.random.default_rng(seed))), machine)
+    worst_v, worst_a = worst_ratios(planned)
+    assert worst_v <= 1.0 + 1e-6 and worst_a <= 1.0 + 1e-6, (worst_v, worst_a)
