@@ -399,17 +399,14 @@ def test_validation_errors(text, line, col, message):
     ("G42.1 D2", 1, "dynamic cutter radius compensation (G42.1)"),
     ("G38.2 Z-5 F10", 1, "probing (G38.2)"),
     ("G33 Z-5 K1", 1, "spindle-synchronized motion (G33)"),
-    ("G95", 1, "feed per revolution (G95)"),
     ("G96 S100", 1, "constant surface speed (G96)"),
     ("G5 X1 Y1 I1 J1 P1 Q1", 1, "cubic spline (G5)"),
     ("G7", 1, "lathe diameter mode (G7)"),
     ("G17.1", 1, "UV plane selection (G17.1)"),
     ("M98 P100", 1, "Fanuc-style subroutine call (M98)"),
-    ("G1 X1 A90 F10", 7, "rotary axis A"),
     ("G41.1 D2", 1, "dynamic cutter radius compensation (G41.1)"),
     ("G42 D1", 1, "cutter radius compensation (G42)"),
     ("M98 P100", 1, "Fanuc-style subroutine call (M98)"),
-    ("G0 U1", 4, "axis U"),
 ])
 def test_unsupported_features_are_named(text, col, feature):
     line, got_col, msg = where(text)

@@ -70,7 +70,9 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
         cx, cy, cz = ip.pos
         feed_rate = ip.feed_rate
         motion_mode = ip.motion_mode
-        scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time, ip.normal
+        # inverse_time: the fast path is off (also in G95 and while a rotation is active)
+        scale, absolute, normal = ip.scale, ip.absolute, ip.normal
+        inverse_time = ip.inverse_time or ip.rotation or ip.per_rev
         ox, oy, oz = ip.off
         nblk = ip.nblk
         lineno = start
@@ -121,6 +123,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                     continue
                 # ---- the general path: hand the state to the interpreter
                 ip.pos = [cx, cy, cz]
+                if feed_rate != ip.feed_rate:
+                    ip.feed_scale = scale  # an F of this path, in these units (rotary feeds need it)
                 ip.feed_rate = feed_rate
                 ip.motion_mode = motion_mode
                 ip.nblk = nblk
@@ -139,19 +143,20 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                     words = findall(plain)
                     if words:
                         try:
-                            v, gl, ml, bad = collect_plain(words)
+                            v, gl, ml, extra = collect_plain(words)
                         except ValueError:
                             result = ip.run_exact(s, lineno)
                         else:
                             ip.line = lineno
                             ip.last_words = None
-                            ip.execute(v, gl, ml, bad)
+                            ip.execute(v, gl, ml, extra)
                 else:
                     result = ip.run_exact(s, lineno)
                 cx, cy, cz = ip.pos
                 feed_rate = ip.feed_rate
                 motion_mode = ip.motion_mode
-                scale, absolute, inverse_time, normal = ip.scale, ip.absolute, ip.inverse_time, ip.normal
+                scale, absolute, normal = ip.scale, ip.absolute, ip.normal
+                inverse_time = ip.inverse_time or ip.rotation or ip.per_rev
                 ox, oy, oz = ip.off
                 nblk = ip.nblk
                 if result is None or result == "skip":
@@ -166,6 +171,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                 break
             else:
                 ip.pos = [cx, cy, cz]
+                if feed_rate != ip.feed_rate:
+                    ip.feed_scale = scale
                 ip.feed_rate = feed_rate
                 ip.motion_mode = motion_mode
                 ip.nblk = nblk
