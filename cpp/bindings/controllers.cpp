@@ -242,12 +242,6 @@ RhcSettings make_rhc_settings(py::kwargs kwargs) {
 }  // namespace
 
 void bind_controllers(py::module_& m) {
-    m.def("time_control", &time_control, py::arg("controller"), py::arg("position"), py::arg("velocity"),
-          py::arg("reference"), py::arg("tangent"), py::arg("repeats") = 5, kTimeControlDoc);
-    m.def("build_info", &build_info,
-          "How the core was compiled: dict of compiler, flags (the CMake build type's), simd (Eigen's\n"
-          "instruction sets in use) and eigen (version).");
-
     // The interface once, on the base class: every controller resets and steps the same way.
     py::class_<Controller, std::shared_ptr<Controller>>(m, "Controller", "A contouring controller.")
         .def_property_readonly("name", &Controller::name)
@@ -258,6 +252,13 @@ void bind_controllers(py::module_& m) {
         .def("control", &control_step, py::arg("position"), py::arg("velocity"), py::arg("reference"),
              py::arg("tangent"), py::arg("segment") = py::none(), py::arg("arc") = py::none(),
              py::arg("path") = py::none(), py::arg("foot") = py::none(), kControlDoc);
+
+    // After the Controller class, so that signatures name it.
+    m.def("time_control", &time_control, py::arg("controller"), py::arg("position"), py::arg("velocity"),
+          py::arg("reference"), py::arg("tangent"), py::arg("repeats") = 5, kTimeControlDoc);
+    m.def("build_info", &build_info,
+          "How the core was compiled: dict of compiler, flags (the CMake build type's), simd (Eigen's\n"
+          "instruction sets in use) and eigen (version).");
 
     py::class_<PController, Controller, std::shared_ptr<PController>>(m, "PController",
                                                                        "Independent-axis P control (no correction).")
@@ -283,7 +284,8 @@ void bind_controllers(py::module_& m) {
 
 eps = (I - t t^T)(R - P) is the contour-error vector estimated with the unit commanded
 velocity t (mm).)doc")
-        .def(py::init<CrossCoupledSettings>(), py::arg("settings") = CrossCoupledSettings{})
+        .def(py::init<>(), "With the default gains (CrossCoupledSettings()).")
+        .def(py::init<CrossCoupledSettings>(), py::arg("settings"))
         .def_property_readonly("settings", &CrossCoupledController::settings)
         .def_property_readonly("integrator", [](const CrossCoupledController& c) { return to_numpy(c.integrator()); },
                                "integrated contour error sum(eps Ts), mm s");

@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisConfig', 'AxisPlantParams', 'Controller', 'CoreError', 'CrossCoupledController', 'DesignModel', 'DiscreteAxisModel', 'FeedforwardController', 'FootPoint', 'MAX_AXES', 'MachineModel', 'PController', 'Path', 'PlantOrder', 'RhcController', 'Segment', 'Simulation', 'SimulationStatus', 'build_info', 'discretise', 'integrate_plant', 'time_control']
+__all__: list[str] = ['AxisConfig', 'AxisPlantParams', 'BlockMotion', 'Controller', 'CoreError', 'CrossCoupledController', 'CrossCoupledSettings', 'DesignModel', 'DiscreteAxisModel', 'FeedforwardController', 'FootPoint', 'FootTracker', 'MAX_AXES', 'MachineModel', 'MotionRole', 'PController', 'Path', 'PlantOrder', 'RhcController', 'RhcSettings', 'Segment', 'Simulation', 'SimulationChunk', 'SimulationFault', 'SimulationStatus', 'build_info', 'discretise', 'integrate_plant', 'time_control']
 class CoreError(ValueError):
     pass
 class DesignModel:
@@ -199,12 +199,36 @@ class AxisConfig:
     def encoder_resolution_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def ferror_mm(self) -> float:
+        """
+        following-error limit at ferror_speed_mm_s, mm (0: none)
+        """
+    @ferror_mm.setter
+    def ferror_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ferror_speed_mm_s(self) -> float:
+        """
+        speed ferror_mm applies at, mm/s (0: ferror_mm at every speed)
+        """
+    @ferror_speed_mm_s.setter
+    def ferror_speed_mm_s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def kp(self) -> float:
         """
         position-loop gain, V/mm
         """
     @kp.setter
     def kp(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_ferror_mm(self) -> float:
+        """
+        following-error limit at standstill, mm
+        """
+    @min_ferror_mm.setter
+    def min_ferror_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def noise_std_mm(self) -> float:
@@ -235,6 +259,11 @@ class MachineModel:
     def axes(self, arg0: collections.abc.Sequence[AxisConfig]) -> None:
         ...
     @property
+    def lag_time_constant(self) -> float:
+        """
+        time constant of the slowest P loop, 1 / min(Kp kv), s
+        """
+    @property
     def seed(self) -> int:
         ...
     @seed.setter
@@ -259,10 +288,120 @@ class MachineModel:
     @ts.setter
     def ts(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+class BlockMotion:
+    """
+    Kinds of program block, the values of Program.motion.
+    
+    Members:
+    
+      rapid
+    
+      line
+    
+      arc_cw
+    
+      arc_ccw
+    
+      dwell
+    
+      stop
+    """
+    __members__: typing.ClassVar[dict[str, BlockMotion]]
+    arc_ccw: typing.ClassVar[BlockMotion]
+    arc_cw: typing.ClassVar[BlockMotion]
+    dwell: typing.ClassVar[BlockMotion]
+    line: typing.ClassVar[BlockMotion]
+    rapid: typing.ClassVar[BlockMotion]
+    stop: typing.ClassVar[BlockMotion]
+    @typing.overload
+    def __eq__(self, other: BlockMotion) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: BlockMotion) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class MotionRole:
+    """
+    What a segment's block does: feed (G1-G3), rapid (G0), still.
+    
+    Members:
+    
+      feed
+    
+      rapid
+    
+      still
+    """
+    __members__: typing.ClassVar[dict[str, MotionRole]]
+    feed: typing.ClassVar[MotionRole]
+    rapid: typing.ClassVar[MotionRole]
+    still: typing.ClassVar[MotionRole]
+    @typing.overload
+    def __eq__(self, other: MotionRole) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: MotionRole) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class Segment:
     """
     One exact path segment, parametrised by arc length (mm).
     """
+    role: MotionRole
     @staticmethod
     def arc(start: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], end: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], center: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], normal_axis: typing.SupportsInt | typing.SupportsIndex, clockwise: bool, extra_turns: typing.SupportsInt | typing.SupportsIndex = 0) -> Segment:
         ...
@@ -271,6 +410,10 @@ class Segment:
         ...
     def closest(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], s_hint: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> float:
         ...
+    def closest_in(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], s_lo: typing.SupportsFloat | typing.SupportsIndex, s_hi: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        Arc length (mm) of the nearest point to p with arc length in [s_lo, s_hi]; the earliest on ties.
+        """
     def point(self, s: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         ...
     def tangent(self, s: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
@@ -325,21 +468,42 @@ class Path:
     The exact programmed path, one segment per program block.
     """
     @staticmethod
-    def from_columns(motion: typing.Annotated[numpy.typing.ArrayLike, numpy.int8], start: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], end: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], center: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], normal_axis: typing.Annotated[numpy.typing.ArrayLike, numpy.int8], turns: typing.Annotated[numpy.typing.ArrayLike, numpy.int32]) -> Path:
+    def from_columns(motion: typing.Annotated[numpy.typing.ArrayLike, numpy.int8], start: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], end: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], center: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], normal_axis: typing.Annotated[numpy.typing.ArrayLike, numpy.int8], turns: typing.Annotated[numpy.typing.ArrayLike, numpy.int32], extra_axes: str = '', extra_start: typing.Any = None, extra_end: typing.Any = None) -> Path:
         """
-        Build from a Program's columns (motion kinds 0 G0, 1 G1, 2 G2, 3 G3, others stand still).
+        Build from a Program's columns (motion: BlockMotion values; dwells and stops stand still).
+        extra_axes names the extra columns (letters of ABCUVW) of extra_start and extra_end (n, k):
+        each is linear in arc length along its block; a block without X Y Z motion has the
+        U V W length as its length, else the A B C angle (LinuxCNC's feed rule).
         """
     def __init__(self, segments: collections.abc.Sequence[Segment]) -> None:
         ...
     def __len__(self) -> int:
         ...
+    def effective_role(self, segment: typing.SupportsInt | typing.SupportsIndex) -> MotionRole:
+        """
+        The segment's role, a still one's that of the last moving one before it.
+        """
+    def extras(self, segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32], s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        Extra coordinates (n, k) at arc lengths s: degrees (A B C), mm (U V W).
+        """
     def nearest(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], hint_segment: typing.SupportsInt | typing.SupportsIndex = 0, hint_s: typing.SupportsFloat | typing.SupportsIndex = 0.0, window_mm: typing.SupportsFloat | typing.SupportsIndex = 2.0) -> FootPoint:
         """
         Nearest path point to p, searched locally around the hint.
         """
+    def nearest_on_stretch(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], from_segment: typing.SupportsInt | typing.SupportsIndex, from_s: typing.SupportsFloat | typing.SupportsIndex, to_segment: typing.SupportsInt | typing.SupportsIndex, to_s: typing.SupportsFloat | typing.SupportsIndex, feed_only: bool = False, extra: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> FootPoint:
+        """
+        Exact nearest point to p on the stretch from (from_segment, from_s) to (to_segment, to_s),
+        rapids left out with feed_only; the earliest of equally near points. With extra (the
+        point's extra coordinates) the distance is measured in joint space.
+        """
     def points(self, segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32], s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
         """
         Points (n, 3) at arc lengths s (mm) within the given segments.
+        """
+    def rates(self, segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32], s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        d(coordinate)/ds (n, 3 + k): the unit X Y Z tangent (zero where X Y Z stand) and each extra's rate.
         """
     def segment(self, index: typing.SupportsInt | typing.SupportsIndex) -> Segment:
         ...
@@ -347,9 +511,10 @@ class Path:
         """
         Unit tangents (n, 3) at arc lengths s within the given segments.
         """
-    def track(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], previous: FootPoint, reference_segment: typing.SupportsInt | typing.SupportsIndex, reference_arc: typing.SupportsFloat | typing.SupportsIndex, window_mm: typing.SupportsFloat | typing.SupportsIndex = 2.0) -> FootPoint:
+    @property
+    def extra_coordinates(self) -> list[int]:
         """
-        Foot point of a moving point: nearest() from the previous foot, re-seeded from the reference.
+        path coordinate (3 A ... 8 W) of each extra column
         """
     @property
     def length(self) -> float:
@@ -361,15 +526,74 @@ class Path:
         """
         length of every segment, mm
         """
+    @property
+    def offsets(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        arc length from the path start to every segment's start and to the end (size + 1), mm
+        """
+class FootTracker:
+    """
+    The foot point of a moving tool on the stretch of path it can be on (docs/design.md section 4).
+    """
+    def __init__(self, path: Path, lag_window_steps: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def reset(self, first_segment: typing.SupportsInt | typing.SupportsIndex = 0, first_arc: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        ...
+    def update(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], reference_segment: typing.SupportsInt | typing.SupportsIndex, reference_arc: typing.SupportsFloat | typing.SupportsIndex, extra: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> FootPoint:
+        """
+        The foot point of p (mm; extra: its extra coordinates, joint space) for the reference at this location;
+        one call per step.
+        """
+    @property
+    def foot(self) -> FootPoint:
+        ...
 class Controller:
     """
     A contouring controller.
     """
+    def control(self, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tangent: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32] | None = None, arc: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, path: Path = None, foot: FootPoint | None = None) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        One control step outside a simulation: the correction u(k).
+        
+        The controller must have been reset() for a machine with q axes. Stateful controllers (the
+        integrators of ``ccc`` and of ``rhc`` with integral action) advance by one step.
+        
+        Parameters
+        ----------
+        position, velocity : (q,) float
+            Measured axis positions (mm) and velocities (mm/s) at step k.
+        reference, tangent : (rows, q) float
+            Axis commands R(k), R(k+1), ... (mm) and unit path tangents there (zero where the
+            machine stands); rows >= horizon + 1.
+        segment, arc : (rows,) int and float, optional
+            Path segment of each reference row and its arc length within the segment (mm); needed
+            with ``path`` by the ``foot`` estimator.
+        path : Path, optional
+            The exact path.
+        foot : FootPoint, optional
+            Nearest path point of the measured position (``Path.nearest``), for the ``foot``
+            estimator. Without ``path`` and ``foot`` the ``foot`` estimator falls back to
+            ``reference``.
+        
+        Returns
+        -------
+        (q,) float
+            u(k), V, added to the P loops' commands Vc = Kp (R - p) + u.
+        """
+    def reset(self, machine: MachineModel) -> None:
+        """
+        Prepare for a run on this machine (sizes, discretised design models, cleared integrators).
+        """
     @property
     def horizon(self) -> int:
-        ...
+        """
+        reference rows read beyond the current one
+        """
     @property
     def name(self) -> str:
+        ...
+    @property
+    def needs_foot(self) -> bool:
         ...
 class PController(Controller):
     """
@@ -377,39 +601,6 @@ class PController(Controller):
     """
     def __init__(self) -> None:
         ...
-    def control(self: Controller, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tangent: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32] | None = None, arc: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, path: Path = None, foot: FootPoint | None = None) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        One control step outside a simulation: the correction u(k).
-        
-        The controller must have been reset() for a machine with q axes. Stateful controllers (the
-        integrators of ``ccc`` and of ``rhc`` with integral action) advance by one step.
-        
-        Parameters
-        ----------
-        position, velocity : (q,) float
-            Measured axis positions (mm) and velocities (mm/s) at step k.
-        reference, tangent : (rows, q) float
-            Axis commands R(k), R(k+1), ... (mm) and unit path tangents there (zero where the
-            machine stands); rows >= horizon + 1.
-        segment, arc : (rows,) int and float, optional
-            Path segment of each reference row and its arc length within the segment (mm); needed
-            with ``path`` by the ``foot`` estimator.
-        path : Path, optional
-            The exact path.
-        foot : FootPoint, optional
-            Nearest path point of the measured position (``Path.nearest``), for the ``foot``
-            estimator. Without ``path`` and ``foot`` the ``foot`` estimator falls back to
-            ``reference``.
-        
-        Returns
-        -------
-        (q,) float
-            u(k), V, added to the P loops' commands Vc = Kp (R - p) + u.
-        """
-    def reset(self: Controller, machine: MachineModel) -> None:
-        """
-        Prepare for a run on this machine (sizes, discretised design models, cleared integrators).
-        """
 class FeedforwardController(Controller):
     """
     P plus velocity feedforward (``pff``): u = v_ref / kv (V), v_ref = (R(k+1) - R(k)) / Ts (mm/s),
@@ -417,160 +608,141 @@ class FeedforwardController(Controller):
     """
     def __init__(self) -> None:
         ...
-    def control(self: Controller, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tangent: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32] | None = None, arc: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, path: Path = None, foot: FootPoint | None = None) -> numpy.typing.NDArray[numpy.float64]:
+class CrossCoupledSettings:
+    """
+    Gains of the cross-coupled controller: kc (V/mm), ki (V/(mm s)).
+    """
+    def __init__(self, kc: typing.SupportsFloat | typing.SupportsIndex = 4.0, ki: typing.SupportsFloat | typing.SupportsIndex = 100.0) -> None:
+        ...
+    def validate(self) -> None:
         """
-        One control step outside a simulation: the correction u(k).
-        
-        The controller must have been reset() for a machine with q axes. Stateful controllers (the
-        integrators of ``ccc`` and of ``rhc`` with integral action) advance by one step.
-        
-        Parameters
-        ----------
-        position, velocity : (q,) float
-            Measured axis positions (mm) and velocities (mm/s) at step k.
-        reference, tangent : (rows, q) float
-            Axis commands R(k), R(k+1), ... (mm) and unit path tangents there (zero where the
-            machine stands); rows >= horizon + 1.
-        segment, arc : (rows,) int and float, optional
-            Path segment of each reference row and its arc length within the segment (mm); needed
-            with ``path`` by the ``foot`` estimator.
-        path : Path, optional
-            The exact path.
-        foot : FootPoint, optional
-            Nearest path point of the measured position (``Path.nearest``), for the ``foot``
-            estimator. Without ``path`` and ``foot`` the ``foot`` estimator falls back to
-            ``reference``.
-        
-        Returns
-        -------
-        (q,) float
-            u(k), V, added to the P loops' commands Vc = Kp (R - p) + u.
+        Raise CoreError naming a bad gain.
         """
-    def reset(self: Controller, machine: MachineModel) -> None:
+    @property
+    def kc(self) -> float:
         """
-        Prepare for a run on this machine (sizes, discretised design models, cleared integrators).
+        proportional gain on the contour error, V/mm
         """
+    @kc.setter
+    def kc(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ki(self) -> float:
+        """
+        integral gain, V/(mm s)
+        """
+    @ki.setter
+    def ki(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class CrossCoupledController(Controller):
     """
     Koren's cross-coupled controller (``ccc``): u = Kc eps + Ki sum(eps Ts), V.
     
     eps = (I - t t^T)(R - P) is the contour-error vector estimated with the unit commanded
     velocity t (mm).
-    
-    Parameters
-    ----------
-    kc : float
-        Proportional gain, V/mm (>= 0).
-    ki : float
-        Integral gain, V/(mm s) (>= 0).
     """
-    def __init__(self, kc: typing.SupportsFloat | typing.SupportsIndex = 4.0, ki: typing.SupportsFloat | typing.SupportsIndex = 100.0) -> None:
+    @typing.overload
+    def __init__(self) -> None:
+        """
+        With the default gains (CrossCoupledSettings()).
+        """
+    @typing.overload
+    def __init__(self, settings: CrossCoupledSettings) -> None:
         ...
-    def control(self: Controller, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tangent: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32] | None = None, arc: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, path: Path = None, foot: FootPoint | None = None) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        One control step outside a simulation: the correction u(k).
-        
-        The controller must have been reset() for a machine with q axes. Stateful controllers (the
-        integrators of ``ccc`` and of ``rhc`` with integral action) advance by one step.
-        
-        Parameters
-        ----------
-        position, velocity : (q,) float
-            Measured axis positions (mm) and velocities (mm/s) at step k.
-        reference, tangent : (rows, q) float
-            Axis commands R(k), R(k+1), ... (mm) and unit path tangents there (zero where the
-            machine stands); rows >= horizon + 1.
-        segment, arc : (rows,) int and float, optional
-            Path segment of each reference row and its arc length within the segment (mm); needed
-            with ``path`` by the ``foot`` estimator.
-        path : Path, optional
-            The exact path.
-        foot : FootPoint, optional
-            Nearest path point of the measured position (``Path.nearest``), for the ``foot``
-            estimator. Without ``path`` and ``foot`` the ``foot`` estimator falls back to
-            ``reference``.
-        
-        Returns
-        -------
-        (q,) float
-            u(k), V, added to the P loops' commands Vc = Kp (R - p) + u.
-        """
-    def reset(self: Controller, machine: MachineModel) -> None:
-        """
-        Prepare for a run on this machine (sizes, discretised design models, cleared integrators).
-        """
     @property
     def integrator(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         integrated contour error sum(eps Ts), mm s
         """
     @property
-    def kc(self) -> float:
-        """
-        V/mm
-        """
-    @property
-    def ki(self) -> float:
-        """
-        V/(mm s)
-        """
-class RhcController(Controller):
+    def settings(self) -> CrossCoupledSettings:
+        ...
+class RhcSettings:
     """
-    Receding-horizon LQ contouring controller (DESIGN.md section 5), q = 1..6 axes.
+    Tuning of the receding-horizon controller: the one source of its defaults and
+    their validation (docs/design.md section 5). Keyword arguments override the defaults.
     
-    Minimises eps(k+N)^T S eps(k+N) + sum_{i=k}^{k+N-1} [eps(i)^T Q eps(i) + u(i)^T R u(i)]
-    over the first-order design models with the P loops closed, and applies u(k).
-    
-    Parameters
-    ----------
+    Fields
+    ------
     horizon : int
-        N, control steps (>= 1).
+        N, control steps (1 .. RhcSettings.max_horizon).
     q, s : float
         Stage and terminal contour-error weights Q and S, 1/mm^2 (>= 0).
+    lag : float
+        Lag (tangential) error weight L, stage and terminal, 1/mm^2 (>= 0).
     r : float
-        Control-effort weight R, 1/V^2 (> 0), on every axis.
+        Control-effort weight R, 1/V^2 (> 0), on every axis; r_axis per axis (or None).
+    integral : float
+        Weight W of the integrated contour error z (mm s), 1/(mm^2 s^2); 0 turns integral action off.
     estimator : {"reference", "foot"}
         Contour-error linearisation: the reference point and its tangent (the paper's) or the
         foot point of the measured position, carried along the reference over the horizon.
-    integral : float
-        Weight W of the integrated contour error z (mm s), 1/(mm^2 s^2); 0 turns integral action off.
-    r_axis : sequence of float, optional
-        Per-axis R, 1/V^2 (overrides ``r``; one entry per machine axis).
+    feedforward : bool
+        Base loop P plus velocity feedforward (True) or P alone (the paper's).
     """
-    def __init__(self, horizon: typing.SupportsInt | typing.SupportsIndex = 20, q: typing.SupportsFloat | typing.SupportsIndex = 1000.0, s: typing.SupportsFloat | typing.SupportsIndex = 1000.0, r: typing.SupportsFloat | typing.SupportsIndex = 1.0, estimator: str = 'foot', integral: typing.SupportsFloat | typing.SupportsIndex = 0.0, r_axis: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None) -> None:
+    max_horizon: typing.ClassVar[int] = 10000
+    estimator: str
+    feedforward: bool
+    r_axis: typing.Any
+    def __init__(self, **kwargs) -> None:
         ...
-    def control(self: Controller, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tangent: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], segment: typing.Annotated[numpy.typing.ArrayLike, numpy.int32] | None = None, arc: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, path: Path = None, foot: FootPoint | None = None) -> numpy.typing.NDArray[numpy.float64]:
+    def __repr__(self) -> str:
+        ...
+    def validate(self) -> None:
         """
-        One control step outside a simulation: the correction u(k).
-        
-        The controller must have been reset() for a machine with q axes. Stateful controllers (the
-        integrators of ``ccc`` and of ``rhc`` with integral action) advance by one step.
-        
-        Parameters
-        ----------
-        position, velocity : (q,) float
-            Measured axis positions (mm) and velocities (mm/s) at step k.
-        reference, tangent : (rows, q) float
-            Axis commands R(k), R(k+1), ... (mm) and unit path tangents there (zero where the
-            machine stands); rows >= horizon + 1.
-        segment, arc : (rows,) int and float, optional
-            Path segment of each reference row and its arc length within the segment (mm); needed
-            with ``path`` by the ``foot`` estimator.
-        path : Path, optional
-            The exact path.
-        foot : FootPoint, optional
-            Nearest path point of the measured position (``Path.nearest``), for the ``foot``
-            estimator. Without ``path`` and ``foot`` the ``foot`` estimator falls back to
-            ``reference``.
-        
-        Returns
-        -------
-        (q,) float
-            u(k), V, added to the P loops' commands Vc = Kp (R - p) + u.
+        Raise CoreError naming the bad field and its range.
         """
-    def reset(self: Controller, machine: MachineModel) -> None:
+    @property
+    def horizon(self) -> int:
+        ...
+    @horizon.setter
+    def horizon(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def integral(self) -> float:
+        ...
+    @integral.setter
+    def integral(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lag(self) -> float:
+        ...
+    @lag.setter
+    def lag(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def q(self) -> float:
+        ...
+    @q.setter
+    def q(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def r(self) -> float:
+        ...
+    @r.setter
+    def r(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def s(self) -> float:
+        ...
+    @s.setter
+    def s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class RhcController(Controller):
+    """
+    Receding-horizon LQ contouring controller (docs/design.md section 5), 1 to 6 axes.
+    
+    Minimises the cost of rhc_cost.hpp (contour error Q, S; lag error L; integrated contour
+    error W; effort R) over the first-order design models with the base loops closed (P, or P
+    plus velocity feedforward), and applies u(k), within the drives' command limits.
+    """
+    @typing.overload
+    def __init__(self, settings: RhcSettings) -> None:
+        ...
+    @typing.overload
+    def __init__(self, **kwargs) -> None:
         """
-        Prepare for a run on this machine (sizes, discretised design models, cleared integrators).
+        With the settings' fields as keyword arguments (RhcSettings(**kwargs)).
         """
     @property
     def closed_loop_a(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -578,17 +750,9 @@ class RhcController(Controller):
         Abar = A - B Kp_sel (2q x 2q), states [p_1 v_1 ... p_q v_q] in mm and mm/s, after reset()
         """
     @property
-    def estimator(self) -> str:
-        ...
-    @property
     def input_b(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         B (2q x q): mm/V and (mm/s)/V, after reset()
-        """
-    @property
-    def integral(self) -> float:
-        """
-        integral weight W, 1/(mm^2 s^2)
         """
     @property
     def integrator(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -606,32 +770,93 @@ class RhcController(Controller):
         contour-error estimate at the last step, mm
         """
     @property
-    def needs_foot(self) -> bool:
+    def limited_steps(self) -> int:
+        """
+        steps in which a command limit made the box-constrained solve act
+        """
+    @property
+    def settings(self) -> RhcSettings:
         ...
-    @property
-    def q(self) -> float:
-        """
-        stage weight Q, 1/mm^2
-        """
-    @property
-    def r(self) -> float:
-        """
-        effort weight R, 1/V^2
-        """
-    @property
-    def s(self) -> float:
-        """
-        terminal weight S, 1/mm^2
-        """
     @property
     def states(self) -> int:
         """
         model states after reset(): 2q, or 3q with integral action
         """
+class SimulationFault:
+    """
+    Why a run stopped early.
+    
+    Members:
+    
+      none
+    
+      non_finite
+    
+      diverged
+    
+      following_error
+    """
+    __members__: typing.ClassVar[dict[str, SimulationFault]]
+    diverged: typing.ClassVar[SimulationFault]
+    following_error: typing.ClassVar[SimulationFault]
+    non_finite: typing.ClassVar[SimulationFault]
+    none: typing.ClassVar[SimulationFault]
+    @typing.overload
+    def __eq__(self, other: SimulationFault) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: SimulationFault) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class SimulationStatus:
+    """
+    How a run() call ended.
+    """
+    @property
+    def axis(self) -> int:
+        """
+        axis index at fault, -1 for none
+        """
     @property
     def diverged(self) -> bool:
+        """
+        stopped by a fault
+        """
+    @property
+    def fault(self) -> SimulationFault:
         ...
+    @property
+    def limit(self) -> float:
+        """
+        the limit it passed, mm
+        """
     @property
     def reason(self) -> str:
         ...
@@ -644,6 +869,48 @@ class SimulationStatus:
     @property
     def time_s(self) -> float:
         ...
+    @property
+    def value(self) -> float:
+        """
+        the measured error at the fault, mm
+        """
+class SimulationChunk:
+    """
+    One run() call's results: status and per-step arrays (rows past status.steps_done are unset).
+    """
+    @property
+    def command(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n, q) velocity commands applied, V
+        """
+    @property
+    def contour_error(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n,) distance to the foot point, mm
+        """
+    @property
+    def foot_arc(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n,) and arc length within it, mm
+        """
+    @property
+    def foot_segment(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        (n,) the true position's foot point: segment
+        """
+    @property
+    def position(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n, q) true axis positions, mm
+        """
+    @property
+    def status(self) -> SimulationStatus:
+        ...
+    @property
+    def velocity(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n, q) true axis velocities, mm/s
+        """
 class Simulation:
     """
     The fixed-rate simulation of a machine under a controller along a path.
@@ -654,10 +921,15 @@ class Simulation:
         """
         Put the axes at rest at position (mm) and restart time.
         """
-    def run(self, reference: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], tangent: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], segment: typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"], arc: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], n: typing.SupportsInt | typing.SupportsIndex) -> tuple[SimulationStatus, numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+    def run(self, reference: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], tangent: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], segment: typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"], arc: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], n: typing.SupportsInt | typing.SupportsIndex) -> SimulationChunk:
         """
-        Run n steps on a chunk of samples (n + horizon rows). Returns (status, position (n, q) mm,
-        velocity (n, q) mm/s, command (n, q) V, contour_error (n,) mm); rows past status.steps_done are unset.
+        Run n steps on a chunk of samples (n + horizon rows); returns a SimulationChunk.
+        """
+    @property
+    def corner_errors(self) -> tuple[numpy.typing.NDArray[numpy.int32], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+        """
+        The path's corners so far: (segment (m,) the feed move ending at each, vertex (m, 3) mm,
+        error (m,) least distance from the vertex to the tool's path, mm; inf before it is reached).
         """
     @property
     def divergence_bound_mm(self) -> float:
@@ -668,6 +940,11 @@ class Simulation:
     @property
     def horizon(self) -> int:
         ...
+    @property
+    def lag_window_steps(self) -> int:
+        """
+        steps of reference history that bound the foot point's stretch
+        """
     @property
     def steps_done(self) -> int:
         ...
