@@ -1,4 +1,4 @@
-"""``contourlab bench --quick``: the JSON of DESIGN.md section 7 and the answers it checks.
+"""``contourlab bench --quick``: the JSON of docs/design.md section 9.1 and the answers it checks.
 
 Nothing here asserts a time: only that every figure is there, positive, and that the peers
 timed against each other computed the same control inputs.

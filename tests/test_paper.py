@@ -75,7 +75,7 @@ def test_rhc_beats_pff_tenfold_on_both_circles(paper):
 
 
 def test_reference_estimator_is_bias_limited_on_circles(paper):
-    """docs/design.md section 4: driving the reference estimate to zero leaves P about
+    """docs/design.md section 4.4: driving the reference estimate to zero leaves P about
     r phi^2 / 2 off the circle: phi = lag / r with the P loops' lag v / (Kp kv) = 13.3 mm, so
     about 1.8 mm."""
     runs = paper[2]

@@ -1,7 +1,7 @@
 #pragma once
 /// @file rhc_model.hpp
 /// Internal: what the RHC's kernels are given, the model and one step's stage data, and
-/// the interface they share (docs/design.md section 5).
+/// the interface they share (docs/design.md section 5.1).
 ///
 /// One state-order convention inside the kernels: states are ordered by kind,
 ///   x = [p_1 .. p_q, v_1 .. v_q (, z_1 .. z_q)],

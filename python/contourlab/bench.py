@@ -1,4 +1,4 @@
-"""The benchmarks of DESIGN.md section 8, as ratios measured in one run.
+"""The benchmarks of docs/design.md section 9.1, as ratios measured in one run.
 
 Every figure is a median over repeats, and every ratio compares figures taken in the same
 process, interleaved where they are peers, so that a noisy machine moves both sides alike.

@@ -1,4 +1,4 @@
-"""Run metrics (DESIGN.md section 7): contour error, tracking error and command extremes."""
+"""Run metrics (docs/design.md section 7.2): contour error, tracking error and command extremes."""
 
 from __future__ import annotations
 

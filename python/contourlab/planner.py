@@ -1,6 +1,6 @@
 """Feed planning: from a :class:`~contourlab.program.Program` and a machine to the sampled reference.
 
-The planner turns the program into speed profiles along the exact path (DESIGN.md section 6):
+The planner turns the program into speed profiles along the exact path (docs/design.md section 6.4):
 
 * programmed speed: F (mm/s) for G1/G2/G3, ``length / block_time`` for G93 inverse time,
   the machine's rapid rate for G0; F above ``machine.max_feed`` is clamped (one warning);
@@ -474,7 +474,7 @@ class PlannedPath:
 
 
 def plan(program: Program, machine: Machine) -> PlannedPath:
-    """Plan the feed of a program on a machine (DESIGN.md section 6).
+    """Plan the feed of a program on a machine (docs/design.md sections 6.4 and 6.5).
 
     Parameters
     ----------

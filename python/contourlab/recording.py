@@ -1,4 +1,4 @@
-"""Rerun recordings (``.rrd``) of simulated runs (DESIGN.md section 7, "Rerun recording").
+"""Rerun recordings (``.rrd``) of simulated runs (docs/design.md section 7.5, "Rerun recording").
 
 One :class:`Recording` holds a whole command: the programmed path once, then every
 controller's run under its own entity root. Data is streamed to the file while the

@@ -239,7 +239,7 @@ def _as_arrays(A_seq, B, w_seq, C_seq, d_seq):
 
 
 def rhc_input(A_seq, B, w_seq, C_seq, d_seq, Q, S, R, x0):
-    """u(k) of the finite-horizon problem by the backward recursion (DESIGN.md section 5).
+    """u(k) of the finite-horizon problem by the backward recursion (docs/design.md section 5.3).
 
     Parameters
     ----------

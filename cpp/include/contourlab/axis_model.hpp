@@ -1,7 +1,7 @@
 #pragma once
 /// @file axis_model.hpp
 /// The first-order velocity-loop design model of one axis and its exact discretisation
-/// (paper eq. 10, DESIGN.md section 3).
+/// (paper eq. 10, docs/design.md section 3.3).
 
 namespace contourlab {
 

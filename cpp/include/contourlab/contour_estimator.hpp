@@ -1,6 +1,6 @@
 #pragma once
 /// @file contour_estimator.hpp
-/// The contour-error estimate the contouring controllers act on (DESIGN.md section 4):
+/// The contour-error estimate the contouring controllers act on (docs/design.md section 4.3):
 /// eps = (I - t t^T)(Rc - P), the part of the error from the position P to a point Rc on (or
 /// near) the path that is normal to the unit path tangent t there. Rc and t come from the
 /// reference (`reference`, the paper's eq. 8) or from the foot point of P (`foot`).
@@ -68,7 +68,7 @@ void contour_estimate(const AxisVector& target, const AxisVector& position, cons
 void path_point_in_axes(const Path& path, int segment, double s, const AxisCoordinates& coords, const double* fallback,
                         AxisVector& point, AxisVector& tangent, Segment::AngleCache* cache = nullptr);
 
-/// Carry a foot point along the reference (DESIGN.md section 4, `foot` estimator): the path
+/// Carry a foot point along the reference (docs/design.md section 4.3, `foot` estimator): the path
 /// location the same arc length behind R(i) as the foot point Pc is behind R(k).
 class FootCarrier {
 public:

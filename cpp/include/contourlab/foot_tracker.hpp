@@ -1,7 +1,7 @@
 #pragma once
 /// @file foot_tracker.hpp
 /// The foot point of a moving tool: the point of the programmed path nearest to it on the
-/// stretch it can be on (docs/design.md section 4), for the true contour error and for the
+/// stretch it can be on (docs/design.md section 4.1), for the true contour error and for the
 /// `foot` estimator alike.
 ///
 /// The stretch runs from the previous foot point forward along the program to the

@@ -4,7 +4,7 @@
 /// start and end radii differ slightly, spiral) arcs in machine XYZ, with arc-length
 /// parametrisation, a local nearest-point search and an exact one on a stretch of the path.
 /// A path may carry extra coordinates, the A B C U V W axes of trivial kinematics, each linear
-/// in the path parameter along every segment (docs/design.md section 6).
+/// in the path parameter along every segment (docs/design.md section 4.6).
 
 #include <algorithm>
 #include <cstdint>
@@ -18,7 +18,7 @@ namespace contourlab {
 enum class SegmentKind : std::uint8_t { line = 0, arc = 1 };
 
 /// What the block behind a segment does, for the contour-error stretch (docs/design.md
-/// section 4): a feed move (G1, G2, G3) is never measured against a rapid (G0).
+/// section 4.1): a feed move (G1, G2, G3) is never measured against a rapid (G0).
 enum class MotionRole : std::uint8_t {
     feed = 0,   ///< G1, G2, G3
     rapid = 1,  ///< G0

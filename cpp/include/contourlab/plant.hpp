@@ -1,7 +1,7 @@
 #pragma once
 /// @file plant.hpp
 /// The simulated "truth" of one servo axis: its closed velocity loop (paper eq. 22 or the
-/// first-order loop), with the optional non-ideal effects of DESIGN.md section 3.
+/// first-order loop), with the optional non-ideal effects of docs/design.md section 3.5.
 
 #include <cstdint>
 

@@ -1,4 +1,4 @@
-"""``contourlab bench``: the benchmarks of DESIGN.md section 8 (see :mod:`contourlab.bench`)."""
+"""``contourlab bench``: the benchmarks of docs/design.md section 9.1 (see :mod:`contourlab.bench`)."""
 
 from __future__ import annotations
 

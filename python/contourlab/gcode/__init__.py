@@ -1,6 +1,6 @@
 """The G-code front end: RS274/NGC as LinuxCNC reads it for a 3-axis mill, into a :class:`Program`.
 
-The language (DESIGN.md section 6 and issue 12): G0-G3 (centre and radius forms, full circles,
+The language (docs/design.md section 6.2 and issue 12): G0-G3 (centre and radius forms, full circles,
 helices, P turns), G4, G10 L1/L2/L10/L11/L20, G17-G19, G20/G21, G28/G28.1/G30/G30.1, G43/G43.1/
 G43.2/G49 with a LinuxCNC tool table, G52, G53, G54-G59.3, G73, G74, G80-G89 with G98/G99, G90/
 G91, G90.1/G91.1, G92/G92.1/G92.2/G92.3, G93/G94; numbered, named and predefined parameters,

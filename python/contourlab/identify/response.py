@@ -1,6 +1,6 @@
 """The velocity-loop models and their exact response to a sampled, held command.
 
-The models are DESIGN.md section 3's, with an optional dead time d (s) on the command:
+The models are docs/design.md section 3.2's, with an optional dead time d (s) on the command:
 
 - second order: v'' + 2 zeta wn v' + wn^2 v = kv wn^2 Vc(t - d),  p' = v
 - first order:  tau v' + v = kv Vc(t - d),  p' = v
