@@ -189,3 +189,20 @@ def test_on_every_corpus_program_the_rhc_finishes_and_beats_pff():
         assert rhc.contour_error_max_mm <= m["pff"].contour_error_max_mm, path.name
         worst_p = max(worst_p, rhc.contour_error_max_mm / m["p"].contour_error_max_mm)
     assert worst_p <= 0.1
+
+
+def test_a_move_of_the_extra_axes_alone_is_no_corner():
+    """G1 X10 / G1 A90 / G1 X20: the A move stands at X10, where the path goes straight on; a
+    real corner across it (G1 Y10 after) is one corner, not two."""
+    machine = Machine.preset("mill-xyz")
+    from contourlab.machine import Axis
+
+    machine = machine.replace(axes=machine.axes + (Axis("A", max_velocity=3000.0, max_acceleration=20000.0,
+                                                        max_jerk=1e6),))
+    straight = plan(parse_gcode("G0 X0 Y0 Z0 A0\nG1 X10 F1200\nG1 A90\nG1 X20\nM2\n", filename="a"), machine)
+    assert simulate(straight, ControllerSpec("p")).metrics.corner_error_max_mm == 0.0
+    turned = plan(parse_gcode("G0 X0 Y0 Z0 A0\nG1 X10 F1200\nG1 A90\nG1 Y10\nM2\n", filename="b"), machine)
+    run = simulate(turned, ControllerSpec("p"))
+    assert run.metrics.corner_line == 2  # the corner at the end of G1 X10
+    assert run.metrics.corner_error_max_mm == pytest.approx(distance_to_polyline(np.array([10.0, 0.0]),
+                                                                                 run.position[:, :2]), abs=1e-12)

@@ -36,8 +36,8 @@ Simulation::Simulation(MachineModel machine, std::shared_ptr<const Path> path, s
     for (int i = 0; i < q_; ++i)
         linear_[static_cast<std::size_t>(i)] =
             period_map(machine_.axes[static_cast<std::size_t>(i)].plant, h_, substeps_, period_[static_cast<std::size_t>(i)]);
-    any_ferror_ = true;
-    for (const AxisConfig& axis : machine_.axes) any_ferror_ = any_ferror_ && axis.ferror_mm > 0;
+    every_axis_limited_ = true;
+    for (const AxisConfig& axis : machine_.axes) every_axis_limited_ = every_axis_limited_ && axis.ferror_mm > 0;
     for (AxisVector* v :
          {&position_, &velocity_, &measured_position_, &measured_velocity_, &command_, &u_, &previous_reference_})
         v->setZero(q_);
@@ -74,18 +74,29 @@ void Simulation::reset(const AxisVector& position, int first_segment, double fir
 
 void Simulation::find_corners() {
     corners_.clear();
+    corner_leaves_.clear();
     const int n = path_->size();
     const double cos_limit = std::cos(kCornerAngle);
+    // Corners are in X Y Z: a move of the extra axes alone stands at the vertex like a dwell.
+    auto moves_xyz = [](const Segment& seg) {
+        return seg.length > 0 && (seg.kind == SegmentKind::arc || (seg.end - seg.start).squaredNorm() > 0);
+    };
     for (int i = 0; i + 1 < n; ++i) {
         const Segment& a = path_->segment(i);
-        if (a.role != MotionRole::feed || a.length <= 0) continue;
-        // The next moving block, across dwells and stops (which stand at the vertex).
+        if (a.role != MotionRole::feed || !moves_xyz(a)) continue;
+        // The next block that moves X Y Z, across dwells, stops and extra-axis moves (which
+        // stand at the vertex).
         int j = i + 1;
-        while (j < n && path_->segment(j).role == MotionRole::still) ++j;
+        while (j < n && (path_->segment(j).role == MotionRole::still ||
+                         (path_->segment(j).role == MotionRole::feed && !moves_xyz(path_->segment(j)))))
+            ++j;
         if (j >= n || path_->segment(j).role != MotionRole::feed) continue;
         const Segment& b = path_->segment(j);
         const double turn = a.tangent(a.length).dot(b.tangent(0.0));
-        if (turn < cos_limit) corners_.push_back(CornerError{i, a.end, std::numeric_limits<double>::infinity()});
+        if (turn < cos_limit) {
+            corners_.push_back(CornerError{i, a.end, std::numeric_limits<double>::infinity()});
+            corner_leaves_.push_back(j);
+        }
     }
     watch_until_.assign(corners_.size(), 0);
 }
@@ -117,6 +128,9 @@ void Simulation::watch_corners(int reference_segment) {
     for (std::size_t i = watch_first_; i < watch_next_; ++i) {
         CornerError& c = corners_[i];
         c.error = std::min(c.error, distance_to_piece(c.vertex, last, tool));
+        // While the reference stands at the vertex (a dwell, a move of the extra axes alone)
+        // the tool may still be on its way there: the window runs from when it leaves.
+        if (reference_segment < corner_leaves_[i]) watch_until_[i] = steps_ + lag_window_;
     }
     while (watch_first_ < watch_next_ && watch_until_[watch_first_] <= steps_) ++watch_first_;
     recent_[recent_next_] = tool;
@@ -212,7 +226,7 @@ bool Simulation::within_limits(const double* reference, SimulationStatus& status
             return false;
         }
     }
-    if (!any_ferror_ && worst > divergence_bound_mm) {
+    if (!every_axis_limited_ && worst > divergence_bound_mm) {
         status.fault = SimulationFault::diverged;
         status.value = worst;
         status.limit = divergence_bound_mm;

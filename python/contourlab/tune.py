@@ -44,18 +44,24 @@ from .program import ARC_CCW, ARC_CW, LINE
 OBJECTIVES = {"max": "contour_error_max_mm", "rms": "contour_error_rms_mm", "steady": "contour_error_max_steady_mm"}
 
 #: The search ranges: (low, high) of every searched field, all on log scales, each centred
-#: (geometrically) on the core's default, W on SUGGESTED_INTEGRAL: CMA-ES starts at the centre.
+#: (geometrically) on the machine's tuning as a plain run uses it (the core's defaults where
+#: the machine has none), W on SUGGESTED_INTEGRAL: CMA-ES starts at the centre.
 #: Q, S, R and W span six decades, L eight (the paper's RHC has none), N from 2 (integral action
 #: needs 2 at least) to N_default^2 / 2. Integral action is on in every trial (off, W = 0, has
 #: no place on a log scale; the lowest W barely acts).
-SEARCH_SPACE = {
-    "horizon": (2, RHC_DEFAULTS.horizon**2 // 2),  # control steps
-    "q": (RHC_DEFAULTS.q * 1e-3, RHC_DEFAULTS.q * 1e3),  # 1/mm^2
-    "s": (RHC_DEFAULTS.s * 1e-3, RHC_DEFAULTS.s * 1e3),  # 1/mm^2
-    "lag": (RHC_DEFAULTS.lag * 1e-4, RHC_DEFAULTS.lag * 1e4),  # 1/mm^2
-    "r": (RHC_DEFAULTS.r * 1e-3, RHC_DEFAULTS.r * 1e3),  # 1/V^2
-    "integral": (SUGGESTED_INTEGRAL * 1e-3, SUGGESTED_INTEGRAL * 1e3),  # 1/(mm^2 s^2)
-}
+def search_space(base=RHC_DEFAULTS) -> dict:
+    """The ranges centred on a tuning (the machine's, as a run uses it; the core's by default)."""
+    return {
+        "horizon": (2, max(3, base.horizon**2 // 2)),  # control steps
+        "q": (base.q * 1e-3, base.q * 1e3),  # 1/mm^2
+        "s": (base.s * 1e-3, base.s * 1e3),  # 1/mm^2
+        "lag": (base.lag * 1e-4, base.lag * 1e4),  # 1/mm^2
+        "r": (base.r * 1e-3, base.r * 1e3),  # 1/V^2
+        "integral": (SUGGESTED_INTEGRAL * 1e-3, SUGGESTED_INTEGRAL * 1e3),  # 1/(mm^2 s^2)
+    }
+
+
+SEARCH_SPACE = search_space()
 SEARCHED = tuple(SEARCH_SPACE)
 
 #: The command limit assumed for a machine whose drives have none (``command_limit = 0``), V:
@@ -344,12 +350,13 @@ def _search(judge, base, searched, budget, seed, progress):
     default = judge(base)
     best = default
     counts = {"ok": 0, "unstable": 0, "fault": 0, "command-limit": 0, "invalid": 0}
+    space = search_space(base.rhc_settings())  # base is written out: the machine's tuning
 
     def score(trial):
         nonlocal best
         params = {}
         for key in searched:
-            lo, hi = SEARCH_SPACE[key]
+            lo, hi = space[key]
             if key == "horizon":
                 params[key] = trial.suggest_int(key, lo, hi, log=True)
             else:

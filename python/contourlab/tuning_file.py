@@ -9,12 +9,13 @@
     horizon = 20            # control steps
     q = 1000.0              # stage contour-error weight, 1/mm^2
     s = 1000.0              # terminal contour-error weight, 1/mm^2
-    lag = 100.0             # lag (tangential) error weight, 1/mm^2
+    lag = 300.0             # lag (tangential) error weight, 1/mm^2
     r = 1.0                 # control-effort weight, 1/V^2
     integral = 0.0          # integral-action weight, 1/(mm^2 s^2)
 
-Every field is optional (a missing one is the core's default). Errors name the file and the
-field.
+Every field is optional (a missing one is the machine's own tuning, else the core's default).
+Errors name the file and the field. A machine file's ``[rhc]`` table has the same fields but
+``estimator``.
 """
 
 from __future__ import annotations

@@ -103,7 +103,8 @@ public:
     /// Every corner of the path (a junction of two feed moves that turns by more than
     /// kCornerAngle), in path order, with its error so far: the least distance from the vertex
     /// to the tool's path (the straight pieces between the true positions of consecutive
-    /// steps) from a few steps before the reference reaches it until a lag window after.
+    /// steps) from a few steps before the reference reaches it until a lag window after it
+    /// leaves it (it may stand there: a dwell, a move of the extra axes alone).
     const std::vector<CornerError>& corners() const { return corners_; }
 
     /// Junctions that turn by less than this (rad) are not corners: a tool cannot round them
@@ -156,11 +157,12 @@ private:
     FootTracker true_feet_, measured_feet_;
     bool feet_equal_ = true;
     bool have_previous_reference_ = false;
-    bool any_ferror_ = false;
+    bool every_axis_limited_ = false;  // every axis has a following-error limit (else the divergence bound)
     AxisVector position_, velocity_, measured_position_, measured_velocity_, command_, u_, previous_reference_;
     // Corners: those in [watch_first_, watch_next_) are watched, until step watch_until_[i].
     std::vector<CornerError> corners_;
     std::vector<long> watch_until_;
+    std::vector<int> corner_leaves_;  // the segment by which the reference leaves each corner
     std::size_t watch_first_ = 0, watch_next_ = 0;
     int lag_window_ = 0;
     // The tool's last few positions (XYZ), for corners the tool reaches before the reference.

@@ -23,7 +23,8 @@ def add_machine_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_tuning_options(parser: argparse.ArgumentParser) -> None:
-    """The RHC tuning flags; their defaults are the core's (``_core.RhcSettings``)."""
+    """The RHC tuning flags; their defaults are the machine's own tuning (its ``[rhc]`` table)
+    where it has one, else the core's (``_core.RhcSettings``)."""
     d = RHC_DEFAULTS
     g = parser.add_argument_group("contouring controller (rhc) tuning")
     g.add_argument("--tuning", default=None, metavar="FILE.toml",
@@ -39,7 +40,7 @@ def add_tuning_options(parser: argparse.ArgumentParser) -> None:
                    help=f"terminal contour-error weight, 1/mm^2 (default {d.s:g})")
     g.add_argument("--lag", type=float, default=None, metavar="L",
                    help=f"lag (tangential) error weight, 1/mm^2: the cost of falling behind the reference "
-                   f"(default {d.lag:g})")
+                   f"(default: the machine's [rhc] tuning, else {d.lag:g}; mill-xyz has 1000)")
     g.add_argument("--r", type=float, default=None, metavar="R",
                    help=f"control-effort weight, 1/V^2 (default {d.r:g}); raise it if a run diverges")
     g.add_argument("--integral", type=float, default=None, metavar="W",

@@ -292,7 +292,7 @@ def load_and_plan(args, outputs: CommandOutputs | None = None):
     from .program_options import program_kwargs
 
     kwargs = program_kwargs(args)
-    inputs = [args.program, machine_file(args.machine), kwargs.get("tool_table")]
+    inputs = [args.program, machine_file(args.machine), kwargs.get("tool_table"), getattr(args, "tuning", None)]
     if outputs is not None:
         outputs.check(inputs)
     start = start_position(args)

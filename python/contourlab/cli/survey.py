@@ -54,8 +54,16 @@ def main(args) -> int:
     if not programs:
         raise OptionError("no G-code programs found in " + ", ".join(args.programs))
     from ..machine import Machine
+    from .pipeline import machine_file
 
     Machine.load(args.machine)  # a bad machine fails here, once, not in every worker
+    # Before any work: no output may be one of the inputs (a program, the machine file, the
+    # tool table, the tuning file), nor named twice, nor somewhere it cannot be written.
+    from ..output import check_outputs
+
+    check_outputs({"--json": args.json, "--csv": args.csv},
+                  programs + [machine_file(args.machine), getattr(args, "tool_table", None),
+                              getattr(args, "tuning", None)])
 
     def progress(done, total, program):
         print(f"survey: [{done}/{total}] {program}", file=sys.stderr, flush=True)
