@@ -182,6 +182,25 @@ PYBIND11_MODULE(_core, m) {
         "Integrate one axis under a constant command vc (V) for duration s by RK4 steps of h s;\n"
         "returns the final (position mm, velocity mm/s, acceleration mm/s^2).");
 
+    m.def(
+        "plant_period_map",
+        [](const AxisPlantParams& params, double h, int substeps) {
+            validate(params);
+            if (!(h > 0) || substeps < 1) throw Error("plant_period_map: h must be positive and substeps at least 1");
+            PlantPeriodMap map;
+            if (!period_map(params, h, substeps, map))
+                throw Error("plant_period_map: the plant has Coulomb friction or a load: not a linear map");
+            py::array_t<double> phi({py::ssize_t(3), py::ssize_t(3)}), gamma(py::ssize_t(3));
+            for (int r = 0; r < 3; ++r) {
+                for (int c = 0; c < 3; ++c) phi.mutable_at(r, c) = map.phi[r][c];
+                gamma.mutable_at(r) = map.gamma[r];
+            }
+            return py::make_tuple(phi, gamma);
+        },
+        py::arg("params"), py::arg("h"), py::arg("substeps"),
+        "The simulation's own discretisation of one axis over a control period: substeps RK4 steps of\n"
+        "h s under a held command, as (Phi (3, 3) over [p mm, v mm/s, a mm/s^2], Gamma (3,) per V).");
+
     py::class_<AxisConfig>(m, "AxisConfig", "One servo axis of a machine.")
         .def(py::init<>())
         .def_property(

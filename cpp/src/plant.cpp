@@ -46,7 +46,9 @@ void rk4_step(const AxisPlantParams& m, AxisPlantState& s, double vc, double t, 
 }
 
 bool period_map(const AxisPlantParams& m, double h, int substeps, PlantPeriodMap& map) {
-    if (m.coulomb_v != 0 || m.viscous_v_per_mm_s != 0 || m.load_step_v != 0 || m.load_sine_v != 0) return false;
+    // Viscous friction, held over each sub-step as rk4_step holds it, keeps the step linear and
+    // time-invariant; Coulomb friction (its sign) and the loads (their time) do not.
+    if (m.coulomb_v != 0 || m.load_step_v != 0 || m.load_sine_v != 0) return false;
     // The map's columns are the responses to unit states and to a unit command.
     auto period = [&](AxisPlantState s, double vc) {
         for (int j = 0; j < substeps; ++j) rk4_step(m, s, vc, j * h, h);

@@ -25,7 +25,23 @@ TEST_CASE("period map equals the RK4 sub-steps it composes") {
         CHECK_NEAR(a.p, b.p, 1e-11 * (1 + std::abs(b.p)));
         CHECK_NEAR(a.v, b.v, 1e-10 * (1 + std::abs(b.v)));
         CHECK_NEAR(a.a, b.a, 1e-8 * (1 + std::abs(b.a)));
-        m.viscous_v_per_mm_s = 0.01;  // a disturbance depends on the state: no map
+        // Viscous friction is linear in the velocity, held over each sub-step as rk4_step holds
+        // it: the map still composes the sub-steps exactly.
+        m.viscous_v_per_mm_s = 0.01;
+        CHECK(period_map(m, 2e-4, 5, map));
+        AxisPlantState c{1.0, 20.0, -3000.0}, d = c;
+        for (int k = 0; k < 400; ++k) {
+            const double vc = std::sin(0.03 * k) * 4.0;
+            advance(map, c, vc);
+            for (int j = 0; j < 5; ++j) rk4_step(m, d, vc, (5 * k + j) * 2e-4, 2e-4);
+        }
+        CHECK_NEAR(c.p, d.p, 1e-11 * (1 + std::abs(d.p)));
+        CHECK_NEAR(c.v, d.v, 1e-10 * (1 + std::abs(d.v)));
+        // Coulomb friction depends on the velocity's sign, a load on time: no map.
+        m.coulomb_v = 0.05;
+        CHECK(!period_map(m, 2e-4, 5, map));
+        m.coulomb_v = 0;
+        m.load_step_v = 0.1;
         CHECK(!period_map(m, 2e-4, 5, map));
     }
 }

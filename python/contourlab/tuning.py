@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from . import _core, rhc_numpy
 from .machine import Machine
@@ -45,8 +44,10 @@ def _settings(settings, machine=None) -> "_core.RhcSettings":
 
 
 def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
-    """The machine's plants discretised exactly under zero-order hold over one period
-    (computed once per machine: every tangent of every check shares it; copies returned).
+    """The machine's plants over one control period as the simulation steps them: the RK4
+    sub-steps under the held command composed into one linear map (so the check is of the
+    loop that is simulated, not of an idealisation of it; computed once per machine, copies
+    returned).
 
     Returns
     -------
@@ -62,33 +63,20 @@ def true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
 
 @functools.lru_cache(maxsize=64)
 def _true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
-    """The discretisation itself (see true_plant)."""
+    """The simulation's own discretisation: the core composes the RK4 sub-steps of every axis
+    into one period map (see true_plant); the loads and Coulomb friction, which do not change
+    the loop's stability, are left out."""
     q = machine.q
-    n = 3 * q
-    a_c = np.zeros((n, n))
-    b_c = np.zeros((n, q))
-    for i, axis in enumerate(machine.axes):
-        j = 3 * i
-        a_c[j, j + 1] = 1.0
-        if axis.plant_order == 2:
-            a_c[j + 1, j + 2] = 1.0
-            a_c[j + 2, j + 1] = -axis.wn**2
-            a_c[j + 2, j + 2] = -2.0 * axis.zeta * axis.wn
-            b_c[j + 2, i] = axis.kv * axis.wn**2
-        else:
-            a_c[j + 1, j + 1] = -1.0 / axis.tau
-            b_c[j + 1, i] = axis.kv / axis.tau
-            a_c[j + 2, j + 2] = -1.0 / axis.tau
-        # Viscous friction acts like extra velocity-loop damping: v'' gets -kv wn^2 c v.
-        if axis.viscous:
-            row = j + 2 if axis.plant_order == 2 else j + 1
-            gain = axis.kv * (axis.wn**2 if axis.plant_order == 2 else 1.0 / axis.tau)
-            a_c[row, j + 1] -= gain * axis.viscous
-    aug = np.zeros((n + q, n + q))
-    aug[:n, :n] = a_c
-    aug[:n, n:] = b_c
-    e = scipy.linalg.expm(aug * machine.ts)
-    return e[:n, :n], e[:n, n:]
+    core = machine.to_core()
+    phi = np.zeros((3 * q, 3 * q))
+    gam = np.zeros((3 * q, q))
+    for i, axis in enumerate(core.axes):
+        params = axis.plant
+        params.coulomb_v = params.load_step_v = params.load_sine_v = 0.0
+        p, g = _core.plant_period_map(params, core.ts / core.substeps, core.substeps)
+        phi[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = p
+        gam[3 * i : 3 * i + 3, i] = g
+    return phi, gam
 
 
 def rhc_gain(machine: Machine, settings, tangent) -> np.ndarray:

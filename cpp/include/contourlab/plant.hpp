@@ -53,8 +53,9 @@ struct PlantPeriodMap {
     double gamma[3] = {};   ///< response to vc = 1 V
 };
 
-/// The period map of an axis, or false when it has a disturbance (friction or load), whose
-/// dependence on the state and time rk4_step has to follow sub-step by sub-step.
+/// The period map of an axis, or false when it has Coulomb friction or a load, whose
+/// dependence on the state's sign and on time rk4_step has to follow sub-step by sub-step
+/// (viscous friction, linear in the velocity, is in the map).
 bool period_map(const AxisPlantParams& params, double h, int substeps, PlantPeriodMap& map);
 
 /// Advance one axis by one control period with the held command vc (V).
