@@ -3,7 +3,6 @@ one test per case the reliability issue found, and the messages it found wrong."
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
@@ -133,13 +132,26 @@ def test_a_tiny_arc_is_not_called_zero_radius(capsys, tmp_path):
     assert code == 2 and "Zero-radius arc" in err
 
 
-def test_an_error_early_in_a_huge_line_is_found_quickly(capsys, tmp_path):
-    # 5 MB of repeated words: 5.7 s and 825 MB to report column 15, by re-reading the whole line.
-    prog = write(tmp_path, "huge.nc", "G1 X1 F100 Y2 " + "Y2 " * 1_700_000 + "\n")
-    t0 = time.perf_counter()
+def test_an_error_early_in_a_huge_line_is_found_without_reading_the_line_again(capsys, tmp_path, monkeypatch):
+    # 5 MB of repeated words: it took 5.7 s and 825 MB to report column 15, by handing the whole
+    # line to the exact reader again to find the word's column. Not timed: what the exact reader
+    # is given is counted, and the column must come from a short prefix of the line.
+    from contourlab.gcode import runner
+
+    line = "G1 X1 F100 Y2 " + "Y2 " * 1_700_000
+    prog = write(tmp_path, "huge.nc", line + "\n")
+    seen = []
+    real = runner.read_block
+
+    def counting(s, *args, **kwargs):
+        seen.append(len(s))
+        return real(s, *args, **kwargs)
+
+    monkeypatch.setattr(runner, "read_block", counting)
     code, _, err = cli(capsys, "check", prog)
     assert code == 2 and err == f"{prog}:1:15: error: Multiple Y words on one line"
-    assert time.perf_counter() - t0 < 4.0
+    assert seen, "the column was not looked up by the exact reader"
+    assert sum(seen) < len(line) / 100, seen
 
 
 def test_a_late_error_in_a_long_line_still_has_its_column(capsys, tmp_path):
@@ -148,11 +160,19 @@ def test_a_late_error_in_a_long_line_still_has_its_column(capsys, tmp_path):
     assert code == 2 and ":1:12: error: Multiple X words" in err
 
 
-def test_paper_refuses_its_outputs_before_minutes_of_simulation(capsys, tmp_path):
-    t0 = time.perf_counter()
+def test_paper_refuses_its_outputs_before_minutes_of_simulation(capsys, tmp_path, monkeypatch):
+    # Not timed: the experiments and the simulator are replaced by ones that fail the test if
+    # they are ever called, so the refusal must come before any simulation.
+    import contourlab.paper
+    import contourlab.simulation
+
+    def never(*args, **kwargs):
+        raise AssertionError("simulated although an output cannot be written")
+
+    monkeypatch.setattr(contourlab.paper, "run_paper", never)
+    monkeypatch.setattr(contourlab.simulation, "simulate", never)
     code, out, err = cli(capsys, "paper", "--json", "/proc/x.json", "--out", tmp_path / "figs")
     assert code == 2 and out == "" and err.startswith("contourlab: error: --json /proc/x.json:")
     a_file = write(tmp_path, "figs.txt", "")
     code, out, err = cli(capsys, "paper", "--out", a_file)
     assert code == 2 and out == "" and "--out" in err and "not a directory" in err
-    assert time.perf_counter() - t0 < 10

@@ -8,11 +8,10 @@ import math
 
 import pytest
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from contourlab.cli import main  # noqa: E402
+from contourlab.cli import main
 
 PROGRAM = "G21 G90 G17\nG0 X0 Y0\nG1 X2 Y1 F600\nG2 X3 Y2 I1 J0\nM2\n"
 

@@ -8,18 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("contourlab.gcode")
-pytest.importorskip("rerun")
-
-from contourlab.cli import main  # noqa: E402
-from contourlab.controllers import CONTROLLERS, ControllerSpec  # noqa: E402
-from contourlab.errors import DivergenceError  # noqa: E402
-from contourlab.machine import Machine  # noqa: E402
-from contourlab.planner import plan  # noqa: E402
-from contourlab.plots import magnified_path, nice_magnification, plot_runs  # noqa: E402
-from contourlab.recording import controller_names  # noqa: E402
-from contourlab.simulation import simulate  # noqa: E402
-from test_recording import read_rrd, scalars, small_program, verify  # noqa: E402
+from contourlab.cli import main
+from contourlab.controllers import CONTROLLERS, ControllerSpec
+from contourlab.errors import DivergenceError
+from contourlab.machine import Machine
+from contourlab.planner import plan
+from contourlab.plots import magnified_path, nice_magnification, plot_runs
+from contourlab.recording import controller_names
+from contourlab.simulation import simulate
+from test_recording import read_rrd, scalars, small_program, verify
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE = ROOT / "gcode" / "paper" / "circle.nc"
@@ -105,7 +102,6 @@ def test_compare_one_controller_still_writes_a_list(tmp_path, short_program, cap
     assert isinstance(data, list) and [d["controller"] for d in data] == ["p"]
 
 
-@pytest.mark.skipif("rhc" not in CONTROLLERS, reason="rhc not built yet")
 def test_compare_both_rhc_estimators_get_their_own_entities(tmp_path, short_program, capsys):
     rrd = tmp_path / "rhc.rrd"
     assert main(["compare", str(short_program), "--machine", "paper-xy", "--controllers",
@@ -154,9 +150,8 @@ def test_a_failed_run_writes_no_results_but_a_readable_recording(tmp_path, short
         return real(planned, spec, chunk_steps=100, **kw)
 
     monkeypatch.setattr(sim_module, "simulate", diverging)
-    other = next((c for c in CONTROLLERS if c != "p"), None)
-    if other is None:
-        pytest.skip("needs a second controller")
+    assert CONTROLLERS == ("p", "pff", "ccc", "rhc")
+    other = "rhc"
     rrd = tmp_path / "f.rrd"
     rc = main(["compare", str(short_program), "--controllers", f"p,{other}", "--rrd", str(rrd),
                "--json", str(tmp_path / "f.json"), "--npz", str(tmp_path / "f.npz"), "--plot", str(tmp_path / "f.png")])

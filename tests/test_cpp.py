@@ -13,8 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def cmake_exe():
     exe = shutil.which("cmake")
-    if exe is None:
-        pytest.skip("cmake is not installed (pip install cmake, part of the test extras)")
+    # cmake is a declared test dependency: its absence is a broken test environment, not a skip.
+    assert exe is not None, "cmake is not installed (pip install cmake, part of the test extras)"
     return exe
 
 

@@ -7,15 +7,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_install_and_build_example(tmp_path):
     cmake = shutil.which("cmake")
-    if cmake is None:
-        pytest.skip("cmake not installed")
+    # cmake is a declared test dependency: its absence is a broken test environment, not a skip.
+    assert cmake is not None, "cmake is not installed (pip install cmake, part of the test extras)"
     gen = ["-G", "Ninja"] if shutil.which("ninja") else []
     build, prefix, example = tmp_path / "build", tmp_path / "prefix", tmp_path / "example"
 

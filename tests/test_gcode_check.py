@@ -13,9 +13,9 @@ from contourlab.cli import main
 from contourlab.cli.check import path_bbox
 from contourlab.gcode import parse_gcode
 from contourlab.geometry import build_path
+from corpus import CORPUS, needs_corpus
 
 PROGRAMS = Path(__file__).resolve().parent / "programs"
-CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "linuxcnc"
 S3 = math.sqrt(3.0)
 S34 = math.sqrt(34.0)
 
@@ -86,7 +86,9 @@ def test_bbox_contains_dense_samples_and_is_tight():
 
 @pytest.fixture
 def planner():
-    return pytest.importorskip("contourlab.planner")
+    import contourlab.planner
+
+    return contourlab.planner
 
 
 def test_check_json_fields(capsys, tmp_path, planner):
@@ -150,7 +152,7 @@ def test_check_unreadable_and_unknown_machine(capsys, tmp_path, planner):
     assert code == 2 and "unknown machine" in stderr
 
 
-@pytest.mark.skipif(not CORPUS.is_dir(), reason="corpus not found")
+@needs_corpus
 def test_check_runs_the_corpus(capsys, tmp_path, planner):
     for path in sorted(CORPUS.glob("*.ngc")):
         out = tmp_path / (path.stem + ".json")

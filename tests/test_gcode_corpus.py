@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,11 +21,11 @@ from contourlab.gcode import parse_file
 from contourlab.geometry import build_path
 from contourlab.program import ARC_CCW, ARC_CW, LINE, RAPID
 
-CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "corpus" / "linuxcnc"
-GOOD = sorted(p for p in CORPUS.glob("*.ngc") if not p.name.startswith("bad-")) if CORPUS.is_dir() else []
-BAD = sorted(CORPUS.glob("bad-*.ngc")) if CORPUS.is_dir() else []
+from corpus import needs_corpus, programs
 
-needs_corpus = pytest.mark.skipif(not CORPUS.is_dir(), reason=f"corpus not found at {CORPUS}")
+GOOD = programs("*.ngc", bad=False)
+BAD = programs("bad-*.ngc", bad=True)
+
 
 _TOKEN = re.compile(r"([a-z])([-+]?[0-9]*\.?[0-9]*)")
 _PAIR = {2: (0, 1), 1: (2, 0), 0: (1, 2)}  # right-handed in-plane axes per plane normal
@@ -163,7 +162,7 @@ def test_corpus_present():
 
 
 @needs_corpus
-@pytest.mark.parametrize("path", GOOD, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", GOOD)
 def test_corpus_program_parses_and_measures(path):
     program = parse_file(path)
     assert len(program) > 0
@@ -186,7 +185,7 @@ def _words(text: str) -> set[str]:
 
 
 @needs_corpus
-@pytest.mark.parametrize("path", BAD, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", BAD)
 def test_corpus_bad_program_fails_on_line_2_like_linuxcnc(path):
     expected = path.read_text().splitlines()[0].lstrip(";( ").rstrip(") ")
     with pytest.raises(GCodeError) as info:

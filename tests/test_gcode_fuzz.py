@@ -2,7 +2,9 @@
 
 Whatever the input (mutated valid programs, huge numbers, unicode, binary junk, very long
 lines), the parser either returns a Program whose geometry the C++ core accepts, or raises
-GCodeError pointing at a real line (>= 1) and column (>= 1); never anything else, and quickly.
+GCodeError pointing at a real line (>= 1) and column (>= 1); never anything else. Nothing is
+timed (hypothesis's deadline is off): a hang is ruled out by the parser's own loop limit,
+``max_loop_iterations``, not by a clock.
 Valid generated programs must give the same Program through the fast path as through the exact
 lexer, and agree with the independent reference interpreter of test_gcode_corpus.
 """
@@ -11,25 +13,23 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from contourlab.errors import GCodeError  # noqa: E402
-from contourlab.gcode import parse_gcode  # noqa: E402
-from contourlab.geometry import build_path  # noqa: E402
-from contourlab.program import ARC_CCW, ARC_CW, LINE, RAPID  # noqa: E402
+from contourlab.errors import GCodeError
+from contourlab.gcode import parse_gcode
+from contourlab.geometry import build_path
+from contourlab.program import ARC_CCW, ARC_CW, LINE, RAPID
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # also under --import-mode=importlib
-from test_gcode_corpus import reference_lengths  # noqa: E402
+from test_gcode_corpus import reference_lengths
 
-FUZZ = settings(max_examples=1000, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 coord = st.integers(-20000, 20000).map(lambda v: v / 100.0)  # 0.01 mm grid, |v| <= 200
 
@@ -93,7 +93,6 @@ def valid_program(draw) -> str:
 
 def check_outcome(text: str) -> None:
     """Only GCodeError (on a real line and column) or a Program the core can build."""
-    t0 = time.perf_counter()
     try:
         program = parse_gcode(text, filename="fuzz.nc")
     except GCodeError as exc:
@@ -111,7 +110,6 @@ def check_outcome(text: str) -> None:
         assert (program.turns >= 0).all()
         path = build_path(program)  # validated arcs never have a zero radius
         assert np.isfinite(np.asarray(path.lengths)).all()
-    assert time.perf_counter() - t0 < 5.0
 
 
 _ALPHABET = "GXYZIJKRFPMSTNO0123456789.-+ \t()%;/#[]@^$!\n\r" + "Ωé\u2028\x00\x0b"
@@ -153,7 +151,7 @@ def test_mutated_programs_give_gcode_errors_or_valid_programs(text):
     check_outcome(text)
 
 
-@settings(max_examples=150, deadline=2000)
+@settings(max_examples=150, deadline=None)
 @given(st.binary(max_size=600), st.sampled_from(["latin-1", "surrogateescape"]))
 def test_binary_junk(data, how):
     text = data.decode("latin-1") if how == "latin-1" else data.decode("utf-8", errors="surrogateescape")
@@ -161,7 +159,7 @@ def test_binary_junk(data, how):
     check_outcome("G21 G90\nG1 F100 X1\n" + text + "\nG1 X2\n")
 
 
-@settings(max_examples=150, deadline=2000)
+@settings(max_examples=150, deadline=None)
 @given(st.lists(st.text(alphabet="GXYZFIJKRgxyzfijkr0123456789.-+ \t", max_size=40), max_size=20))
 def test_plain_word_soup(lines):
     # only the characters of the fast path: exercises its fall-back to the general path
@@ -193,7 +191,7 @@ def _slashed(text: str) -> str:
     return "\n".join("/" + line if line.strip() and line.strip() != "%" else line for line in text.split("\n"))
 
 
-@settings(max_examples=150, deadline=3000)
+@settings(max_examples=150, deadline=None)
 @given(valid_program())
 def test_valid_programs_parse_and_match_the_reference(text):
     program = parse_gcode(text)
@@ -219,7 +217,7 @@ def _outcome(text: str, **kw):
         return None, exc
 
 
-@settings(max_examples=300, deadline=3000, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_mutated_programs_same_outcome_through_the_exact_lexer(text):
     # "/" in front of each line with block delete off forces every line through the exact
@@ -249,7 +247,7 @@ _LANGUAGE_LINES = [
 ]
 
 
-@settings(max_examples=400, deadline=3000, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.sampled_from(_LANGUAGE_LINES), max_size=30),
        st.lists(st.tuples(st.integers(0, 29), st.text(alphabet=_ALPHABET + "<>=*", min_size=1, max_size=3)),
                 max_size=3))
@@ -260,7 +258,6 @@ def test_language_soup_gives_gcode_errors_or_valid_programs(lines, edits):
         if at < len(lines):
             lines[at] = lines[at][: len(junk)] + junk + lines[at][len(junk):]
     text = "\n".join(lines) + "\n"
-    t0 = time.perf_counter()
     try:
         program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
     except GCodeError as exc:
@@ -270,4 +267,3 @@ def test_language_soup_gives_gcode_errors_or_valid_programs(lines, edits):
     else:
         assert np.isfinite(program.end).all()
         build_path(program)
-    assert time.perf_counter() - t0 < 5.0

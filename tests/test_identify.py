@@ -13,12 +13,10 @@ import re
 import numpy as np
 import pytest
 
-pytest.importorskip("scipy")
-
-from contourlab.identify import VelocityLoop, identify, simulate  # noqa: E402
-from contourlab.identify.example import EXAMPLE_LOOP, example_measurement, example_path  # noqa: E402
-from contourlab.identify.measurement import read_csv  # noqa: E402
-from contourlab.identify.synthesis import chirp, measure, prbs, sample_times, steps  # noqa: E402
+from contourlab.identify import VelocityLoop, identify, simulate
+from contourlab.identify.example import EXAMPLE_LOOP, example_measurement, example_path
+from contourlab.identify.measurement import read_csv
+from contourlab.identify.synthesis import chirp, measure, prbs, sample_times, steps
 
 ENCODER_MM = 1.0 / 1200.0
 NOISE_MM = 0.0005
@@ -234,13 +232,23 @@ def test_example_regenerates_byte_for_byte(tmp_path):
     assert out.read_bytes() == example_path().read_bytes()
 
 
-def test_fit_is_fast_enough():
-    """A second of 20 kHz data with a delay: the fit takes seconds, not minutes."""
-    import time
+def test_fit_needs_a_bounded_number_of_model_responses(monkeypatch):
+    """A second of 20 kHz data with a delay: the fit takes seconds, not minutes. Not timed: the
+    work is counted. Each model response is one pass over the 20,000 samples; the coarse start
+    grid and the least-squares iterations need about 250 of them, and a fit that needed twice
+    that (a finer grid, a solver that wanders) has become slow, whatever the machine."""
+    from contourlab.identify import fit
 
+    responses = []
+    real = fit.unit_response
+
+    def counting(loop, t, u):
+        responses.append(len(t))
+        return real(loop, t, u)
+
+    monkeypatch.setattr(fit, "unit_response", counting)
     true = VelocityLoop(order=2, kv=75.0, wn=6389.5, zeta=0.5731, delay_s=1e-4)
     data = record(true, "chirp", 20_000, duration_s=1.0)
-    start = time.perf_counter()
     ident = identify(data, delay=True)
-    assert time.perf_counter() - start < 20.0
+    assert 0 < len(responses) <= 500, len(responses)
     assert rel_err(ident.loop.wn, true.wn) < 0.03 and math.isfinite(ident.estimates["delay_s"].sd)

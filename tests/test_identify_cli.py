@@ -9,12 +9,10 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("scipy")
-
-from contourlab.cli import build_parser, main  # noqa: E402
-from contourlab.identify.example import EXAMPLE_LOOP, example_path  # noqa: E402
-from contourlab.identify.machine_file import machine_toml  # noqa: E402
-from contourlab.machine import Axis, Machine  # noqa: E402
+from contourlab.cli import build_parser, main
+from contourlab.identify.example import EXAMPLE_LOOP, example_path
+from contourlab.identify.machine_file import machine_toml
+from contourlab.machine import Axis, Machine
 
 ROOT = Path(__file__).resolve().parents[1]
 LINE = ROOT / "gcode" / "paper" / "line.nc"

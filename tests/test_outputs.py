@@ -23,6 +23,7 @@ import pytest
 from contourlab.cli import main
 from contourlab.errors import OutputError
 from contourlab.output import check_outputs, figure_format, write_atomic, write_json, write_npz
+from guard import HANG_GUARD_S
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = "G21 G90 G17\nG0 X0 Y0\nG1 X20 Y0 F6000\nM2\n"
@@ -135,7 +136,8 @@ def test_a_fifo_receives_the_json(capsys, program, tmp_path):
     reader = threading.Thread(target=lambda: got.append(fifo.read_text()))
     reader.start()
     code, _, err = cli(capsys, "check", program, "--json", fifo)
-    reader.join(timeout=30)
+    reader.join(timeout=HANG_GUARD_S)
+    assert not reader.is_alive()
     assert code == 0, err
     assert json.loads(got[0])["blocks"] == 2
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
@@ -144,7 +146,7 @@ def test_a_fifo_receives_the_json(capsys, program, tmp_path):
 def test_dev_stdout_gets_the_json_after_the_report():
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-m", "contourlab", "check", str(ROOT / "gcode" / "paper" / "line.nc"),
-                           "--json", "/dev/stdout"], capture_output=True, text=True, env=env, timeout=120)
+                           "--json", "/dev/stdout"], capture_output=True, text=True, env=env, timeout=HANG_GUARD_S)
     assert proc.returncode == 0, proc.stderr
     report, _, data = proc.stdout.partition("{")
     assert report.startswith("program") and json.loads("{" + data)["blocks"] > 0
@@ -195,7 +197,8 @@ def test_npz_through_a_fifo(tmp_path):
     reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
     reader.start()
     write_npz(fifo, t=np.arange(3.0))
-    reader.join(timeout=30)
+    reader.join(timeout=HANG_GUARD_S)
+    assert not reader.is_alive()
     out = tmp_path / "copy.npz"
     out.write_bytes(got[0])
     np.testing.assert_array_equal(np.load(out)["t"], [0.0, 1.0, 2.0])
@@ -221,7 +224,6 @@ def test_figure_formats_by_extension(tmp_path):
 
 
 def test_plot_is_written_in_the_format_its_name_asks_for(capsys, program, tmp_path):
-    pytest.importorskip("matplotlib")
     svg, pdf = tmp_path / "out.svg", tmp_path / "out.pdf"
     code, _, err = cli(capsys, "run", program, "--controller", "p", "--plot", svg)
     assert code == 0, err
@@ -241,7 +243,6 @@ def test_an_unknown_figure_extension_is_refused_before_simulating(capsys, progra
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_terminating_signals_leave_a_verifying_rrd_and_no_half_outputs(tmp_path, sig):
-    pytest.importorskip("rerun")
     from test_recording import LONG_PROGRAM, read_rrd, verify
 
     prog = tmp_path / "long.nc"
@@ -252,14 +253,13 @@ def test_terminating_signals_leave_a_verifying_rrd_and_no_half_outputs(tmp_path,
     proc = subprocess.Popen([sys.executable, "-m", "contourlab", "run", str(prog), "--controller", "p",
                              "--rrd", str(rrd), "--json", "m.json", "--npz", "m.npz"],
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.monotonic()
     try:
+        # No deadline: the loop ends when the recording holds data or the process has ended.
         while not (rrd.exists() and rrd.stat().st_size >= 8_000_000):
             assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() - t0 < 60, "no recording data appeared"
             time.sleep(0.02)
         proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=HANG_GUARD_S)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -26,14 +26,13 @@ from contourlab.machine import Machine
 from contourlab.planner import plan
 from contourlab.program import LINE, RAPID, Program
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 ROOT = Path(__file__).resolve().parents[1]
-CORPUS = ROOT.parent / "shared" / "corpus" / "linuxcnc"
-GOOD = sorted(p for p in CORPUS.glob("*.ngc") if not p.name.startswith("bad-")) if CORPUS.is_dir() else []
-needs_corpus = pytest.mark.skipif(not CORPUS.is_dir(), reason=f"corpus not found at {CORPUS}")
+from corpus import needs_corpus, programs
+
+GOOD = programs("*.ngc", bad=False)
 OWN = sorted((ROOT / "tests" / "programs").glob("*.ngc")) + sorted((ROOT / "gcode").rglob("*.nc"))
 
 MILL = Machine.preset("mill-xyz").replace(profile="trapezoid")  # closed forms are trapezoids
@@ -79,7 +78,7 @@ def assert_within_limits(pp):
 
 @needs_corpus
 @pytest.mark.parametrize("profile", ["trapezoid", "scurve"])
-@pytest.mark.parametrize("path", GOOD, ids=[p.name for p in GOOD])
+@pytest.mark.parametrize("path", GOOD)
 def test_corpus_program_reference_holds_every_axis_limit(path, profile):
     pp = plan(parse_file(str(path)), MILL.replace(profile=profile))
     worst_a = assert_within_limits(pp)

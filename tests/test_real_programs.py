@@ -9,7 +9,6 @@ to the G0), crossings, a spiral, a path that doubles back; the corpus programs w
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,7 @@ import pytest
 import brute_contour
 from contourlab import ControllerSpec, Machine, parse_gcode, plan, simulate
 from contourlab.errors import EndPointError, FollowingErrorFault
-
-CORPUS = Path(__file__).resolve().parents[2] / "shared" / "corpus" / "linuxcnc"
+from corpus import CORPUS, needs_corpus
 
 
 def v_tip(angle_deg: float, feed: float = 3000.0) -> str:
@@ -170,7 +168,7 @@ def test_a_run_that_does_not_reach_the_end_point_fails():
     assert run.metrics.end_error_mm < 0.01
 
 
-@pytest.mark.skipif(not CORPUS.is_dir(), reason=f"the LinuxCNC corpus is not at {CORPUS} (it lives outside the repository)")
+@needs_corpus
 def test_on_every_corpus_program_the_rhc_finishes_and_beats_pff():
     """Issue 11's acceptance on the corpus: default rhc at or below pff's max contour error
     and at or below a tenth of P's, at the program's end, within +-10 V on mill-xyz."""

@@ -13,15 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("contourlab.planner")
-rerun = pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
+from rerun.chunk import RrdReader
 
-from contourlab.controllers import CONTROLLERS, ControllerSpec  # noqa: E402
-from contourlab.machine import Machine  # noqa: E402
-from contourlab.planner import plan  # noqa: E402
-from contourlab.program import ARC_CCW, DWELL, LINE, RAPID, Program  # noqa: E402
-from contourlab.presentation import (  # noqa: E402
+from contourlab.controllers import CONTROLLERS, ControllerSpec
+from contourlab.machine import Machine
+from contourlab.planner import plan
+from contourlab.program import ARC_CCW, DWELL, LINE, RAPID, Program
+from contourlab.presentation import (
     PATH_MAX_POINTS,
     PEAK_SHARE,
     controller_names,
@@ -29,8 +27,9 @@ from contourlab.presentation import (  # noqa: E402
     error_magnification,
     sample_program_path,
 )
-from contourlab.recording import Recording, record_runs  # noqa: E402
-from contourlab.simulation import simulate  # noqa: E402
+from contourlab.recording import Recording, record_runs
+from contourlab.simulation import simulate
+from guard import HANG_GUARD_S
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 
@@ -86,7 +85,7 @@ def scalars(temporal, entity):
 
 def verify(path):
     """``rerun rrd verify`` must accept the file."""
-    res = subprocess.run([str(RERUN_CLI), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
+    res = subprocess.run([str(RERUN_CLI), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=HANG_GUARD_S)
     assert res.returncode == 0, res.stderr + res.stdout
 
 
@@ -268,11 +267,7 @@ def test_blueprint_is_embedded(tmp_path, planned_xyz):
 
 
 def test_one_recording_holds_every_run(tmp_path, planned_xy):
-    specs = [ControllerSpec("p")]
-    if "rhc" in CONTROLLERS:
-        specs += [ControllerSpec("rhc", estimator="foot"), ControllerSpec("rhc", estimator="reference")]
-    elif "pff" in CONTROLLERS:
-        specs += [ControllerSpec("pff")]
+    specs = [ControllerSpec("p"), ControllerSpec("rhc", estimator="foot"), ControllerSpec("rhc", estimator="reference")]
     runs = [simulate(planned_xy, s) for s in specs]
     rrd = tmp_path / "all.rrd"
     record_runs(rrd, planned_xy, specs, runs)
@@ -281,8 +276,7 @@ def test_one_recording_holds_every_run(tmp_path, planned_xy):
     for name, run in zip(controller_names(specs), runs):
         assert len(temporal[f"/{name}/contour_error"]["step"]) == run.metrics.steps
         np.testing.assert_array_equal(scalars(temporal, f"/{name}/contour_error"), run.contour_error)
-    if "rhc" in CONTROLLERS:
-        assert "/rhc-foot/contour_error" in temporal and "/rhc-reference/contour_error" in temporal
+    assert "/rhc-foot/contour_error" in temporal and "/rhc-reference/contour_error" in temporal
 
 
 def test_failed_run_leaves_a_readable_recording(tmp_path, planned_xyz):
@@ -308,7 +302,7 @@ def test_failed_run_leaves_a_readable_recording(tmp_path, planned_xyz):
 
 # -- Ctrl-C on the command line ----------------------------------------------------------------
 
-def _interrupt(cmd, cwd, rrd: Path, min_bytes=8_000_000, timeout=60):
+def _interrupt(cmd, cwd, rrd: Path, min_bytes=8_000_000):
     """Start a command, send SIGINT once its .rrd holds data, return (returncode, stderr).
 
     ``min_bytes`` is past the static programmed path (at most ~2.4 MB) and the blueprint: some
@@ -319,17 +313,15 @@ def _interrupt(cmd, cwd, rrd: Path, min_bytes=8_000_000, timeout=60):
     # shell that started it in the background (which ignores SIGINT in its children).
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    t0 = time.monotonic()
     try:
+        # No deadline: the loop ends when the recording holds data or the process has ended.
         while not (rrd.exists() and rrd.stat().st_size >= min_bytes):
             if proc.poll() is not None:
                 out, err = proc.communicate()
                 pytest.fail(f"finished before it could be interrupted (rc {proc.returncode}): {err}")
-            if time.monotonic() - t0 > timeout:
-                pytest.fail("no recording data appeared")
             time.sleep(0.02)
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=timeout)
+        out, err = proc.communicate(timeout=HANG_GUARD_S)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -348,7 +340,6 @@ M2
 
 @pytest.mark.parametrize("command", ["run", "compare"])
 def test_ctrl_c_leaves_a_readable_rrd_and_no_half_outputs(tmp_path, command):
-    pytest.importorskip("contourlab.gcode")
     prog = tmp_path / "long.nc"
     prog.write_text(LONG_PROGRAM)
     rrd = tmp_path / "x.rrd"

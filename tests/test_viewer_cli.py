@@ -10,10 +10,9 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rerun")
-
-from contourlab.cli import main  # noqa: E402
-from contourlab.cli.view import RRD_MAGIC, open_viewer, viewer_binary  # noqa: E402
+from contourlab.cli import main
+from contourlab.cli.view import RRD_MAGIC, open_viewer, viewer_binary
+from guard import HANG_GUARD_S
 
 FAKE_VIEWER = """#!{python}
 import json, sys
@@ -72,7 +71,7 @@ def test_open_viewer_can_leave_the_viewer_running(tmp_path, rrd, display, monkey
     exe, log = fake_viewer(tmp_path)
     monkeypatch.setenv("RERUN_CLI_PATH", str(exe))
     proc = open_viewer(rrd, wait=False)
-    assert proc.wait(timeout=30) == 0
+    assert proc.wait(timeout=HANG_GUARD_S) == 0
     assert calls(log) == [[str(rrd)]]
 
 
@@ -115,6 +114,6 @@ def test_a_missing_viewer_binary_is_one_line(tmp_path, rrd, display, monkeypatch
 
 def test_the_command_line_prints_no_traceback(tmp_path):
     res = subprocess.run([sys.executable, "-m", "contourlab", "view", str(tmp_path / "nope.rrd")],
-                         capture_output=True, text=True, timeout=60, env=dict(os.environ, DISPLAY=":99"))
+                         capture_output=True, text=True, timeout=HANG_GUARD_S, env=dict(os.environ, DISPLAY=":99"))
     assert res.returncode == 2
     assert res.stderr.strip() == f"contourlab: error: {tmp_path / 'nope.rrd'}: no such file"

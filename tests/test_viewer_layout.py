@@ -9,14 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("contourlab.planner")
-pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
+from rerun.chunk import RrdReader
 
-from contourlab.controllers import CONTROLLERS, ControllerSpec  # noqa: E402
-from contourlab.machine import Machine  # noqa: E402
-from contourlab.planner import plan  # noqa: E402
-from contourlab.presentation import (  # noqa: E402
+from contourlab.controllers import CONTROLLERS, ControllerSpec
+from contourlab.machine import Machine
+from contourlab.planner import plan
+from contourlab.presentation import (
     controller_names,
     drawing_extent,
     error_magnification,
@@ -26,10 +24,10 @@ from contourlab.presentation import (  # noqa: E402
     main_plane,
     sample_program_path,
 )
-from contourlab.recording import Recording, record_runs  # noqa: E402
-from contourlab.recording_layout import part_view_eye  # noqa: E402
-from contourlab.simulation import simulate  # noqa: E402
-from test_recording import small_program, verify  # noqa: E402
+from contourlab.recording import Recording, record_runs
+from contourlab.recording_layout import part_view_eye
+from contourlab.simulation import simulate
+from test_recording import small_program, verify
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE = ROOT / "gcode" / "paper" / "circle.nc"
@@ -108,7 +106,8 @@ def _specs(names):
 @pytest.fixture(scope="module")
 def circle_recording(tmp_path_factory):
     """The paper circle on the mismatched table under every controller, recorded."""
-    gcode = pytest.importorskip("contourlab.gcode")
+    from contourlab import gcode
+
     planned = plan(gcode.parse_file(str(CIRCLE)), Machine.preset("paper-xy-mismatch"))
     specs = _specs(CONTROLLERS)
     runs = [simulate(planned, s) for s in specs]
@@ -188,7 +187,8 @@ def test_the_paper_circle_opens_in_the_readable_layout(circle_recording):
 
 
 def test_a_three_axis_part_gets_a_3d_view_framed_on_it(tmp_path):
-    gcode = pytest.importorskip("contourlab.gcode")
+    from contourlab import gcode
+
     planned = plan(gcode.parse_file(str(HELIX)), Machine.preset("mill-xyz"))
     specs = _specs(["p", "pff"])
     rrd = tmp_path / "helix.rrd"
@@ -247,7 +247,7 @@ def test_the_layout_is_sent_again_as_runs_are_added_and_finish(tmp_path):
     with Recording(rrd, planned, [p]) as rec:
         run = simulate(planned, p, on_chunk=rec.chunk_logger(p))
         rec.log_metrics(p, run.metrics)
-        rec.add_controller("pff" if "pff" in CONTROLLERS else "p")
+        rec.add_controller("pff")
     root, _ = read_blueprint(rrd)
     titles = [v["name"] for v in views(root, "2D")]
     assert len(titles) == 2 and titles[0].startswith("p: error ×") and titles[1].endswith(": XY (mm)")
@@ -284,7 +284,8 @@ def test_lengths_scale_bars_and_planes_for_a_reader():
     from contourlab.presentation import is_spatial, nice_length
 
     assert [nice_length(x) for x in (27.0, 5.0, 0.3, 1000.0)] == [20.0, 5.0, 0.2, 1000.0]
-    gcode = pytest.importorskip("contourlab.gcode")
+    from contourlab import gcode
+
     for program, spatial in ((HELIX, True), (CIRCLE, False)):
         pts, offsets, rapid = sample_program_path(plan(gcode.parse_file(str(program)), Machine.preset("mill-xyz")))
         part = feed_points(pts, offsets, rapid)
