@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+import by_hand
 from contourlab.cli import main
+from contourlab.gcode import parse_file
 from contourlab.controllers import CONTROLLERS, ControllerSpec
 from contourlab.errors import DivergenceError
 from contourlab.machine import Machine
@@ -64,7 +67,7 @@ def test_compare_every_output(tmp_path, short_program, capsys):
         assert obj["program"] == str(short_program)
         assert obj["controller"] == spec.name
         assert obj["machine"] == "paper-xy"
-        assert obj["steps"] > 0 and obj["contour_error_max_mm"] >= obj["contour_error_max_steady_mm"] >= 0
+        assert obj["steps"] > 0
 
     # --rrd: one recording holding every controller, one contour-error row per step.
     verify(out["rrd"])
@@ -82,13 +85,23 @@ def test_compare_every_output(tmp_path, short_program, capsys):
     rows = [line.split(" | ")[0].strip("| ") for line in static["/metrics"]["TextDocument:text"][0].splitlines()[2:]]
     assert rows == names
 
-    # --npz: shared time and reference, per-controller arrays.
+    # --npz: shared time and reference, per-controller arrays; and every figure of --json
+    # computed here from those arrays (tests/by_hand.py), the feed moves found from the same
+    # program planned here.
+    planned = plan(parse_file(str(short_program)), Machine.preset("paper-xy"))
+    rows = planned.sample_range(0, steps)
     with np.load(out["npz"]) as z:
         assert list(z["controllers"]) == names
         assert z["t"].shape == (steps,) and z["reference"].shape == (steps, 2)
+        np.testing.assert_array_equal(z["t"], np.arange(steps) * 1e-3)
+        np.testing.assert_array_equal(z["reference"], rows.reference)
         for name, obj in zip(names, data):
             assert z[f"position_{name}"].shape == (steps, 2)
-            assert z[f"contour_error_{name}"].max() == pytest.approx(obj["contour_error_max_mm"], rel=1e-12)
+            arrays = SimpleNamespace(t=z["t"], segment=rows.segment, reference=z["reference"],
+                                     position=z[f"position_{name}"], command=z[f"command_{name}"],
+                                     contour_error=z[f"contour_error_{name}"])
+            for key, value in by_hand.metrics(planned, arrays).items():
+                assert obj[key] == pytest.approx(value, rel=1e-12, abs=1e-15), (name, key)
 
     # --plot: a PNG, written by rename (no temporary file left beside it).
     assert out["plot"].read_bytes()[:8] == PNG_MAGIC

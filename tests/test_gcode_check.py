@@ -104,8 +104,19 @@ def test_check_json_fields(capsys, tmp_path, planner):
     assert data["rapid_length_mm"] == 0.0
     assert data["end_mm"] == pytest.approx([10, 0, 0], abs=1e-9)
     np.testing.assert_allclose(data["bbox_mm"], [[-10, -10, 6 - 5 * S3 - 10], [15, 10, 3 + S34]], atol=1e-9)
-    # every feed move runs at F600 = 10 mm/s at most: the cycle takes at least length / 10 s
-    assert feed / 10.0 <= data["cycle_time_s"] < feed / 10.0 + 10.0
+    # The cycle time against the planned reference's own motion, sampled at Ts on mill-xyz (the
+    # default machine): it covers the path's length at F600 = 10 mm/s at most, and ends within a
+    # period of the last period in which the reference still moves.
+    from contourlab import Machine
+
+    mill = Machine.preset("mill-xyz")
+    pp = planner.plan(parse_gcode((PROGRAMS / "helix_planes.ngc").read_text()), mill)
+    ref = pp.sample_range(0, pp.n_steps).reference
+    step = np.linalg.norm(np.diff(ref, axis=0), axis=1)
+    assert step.sum() == pytest.approx(feed, rel=1e-5)  # chords of the arcs: 1e-7 short
+    assert step.max() <= 10.0 * mill.ts * (1 + 1e-9)
+    t_stop = (np.flatnonzero(step > 0)[-1] + 1) * mill.ts
+    assert feed / 10.0 <= t_stop < data["cycle_time_s"] <= t_stop + mill.ts + 1e-12
     assert data["warnings"] == []
     assert "path" in stdout and "bbox" in stdout and "cycle" in stdout
 
@@ -121,8 +132,28 @@ def test_check_counts_rapids_dwells_and_warnings(capsys, tmp_path, planner):
     assert data["rapid_length_mm"] == pytest.approx(50.0)
     assert data["feed_length_mm"] == pytest.approx(10.0)
     assert data["bbox_mm"] == [[0, 0, 0], [30, 50, 0]]
-    # at least the 2 s dwell, the 1 s feed at 10 mm/s and 50 mm of rapid at 500 mm/s
-    assert data["cycle_time_s"] >= 2.0 + 1.0 + 0.1
+    # The cycle time in closed form, on mill-xyz with trapezoidal profiles: the 2 s dwell, the
+    # 10 mm feed at 10 mm/s (2000 mm/s^2 along Y) stopping for the dwell, and the 50 mm rapid
+    # along (0.6, 0.8) (2000 / 0.8 = 2500 mm/s^2 along the path, too short to reach 500 mm/s).
+    # The right-angle corner between them is taken at some speed from 0 to the feed's 10 mm/s:
+    # the two ends of that range bracket the planner's time, plus up to 3 periods of sampling.
+    import contourlab
+
+    toml = (Path(contourlab.__file__).parent / "machines" / "mill-xyz.toml").read_text()
+    trapezoid = tmp_path / "mill-trapezoid.toml"
+    trapezoid.write_text(toml.replace('profile = "scurve"', 'profile = "trapezoid"'))
+    assert run_check(capsys, prog, "--json", out, "--machine", trapezoid)[0] == 0
+    cycle = json.loads(out.read_text())["cycle_time_s"]
+
+    def move(length, v, a, v0, v1):
+        """A trapezoid (or triangle) from v0 to v1 through cruise speed v at acceleration a, s."""
+        peak = min(v, math.sqrt(a * length + 0.5 * (v0 * v0 + v1 * v1)))
+        cruise = length - (2 * peak**2 - v0**2 - v1**2) / (2 * a)
+        return (2 * peak - v0 - v1) / a + cruise / peak
+
+    slowest = move(50.0, 500.0, 2500.0, 0.0, 0.0) + move(10.0, 10.0, 2000.0, 0.0, 0.0) + 2.0
+    fastest = move(50.0, 500.0, 2500.0, 0.0, 10.0) + move(10.0, 10.0, 2000.0, 10.0, 0.0) + 2.0
+    assert fastest <= cycle <= slowest + 3e-3, (fastest, cycle, slowest)
     assert [w.split()[0] for w in data["warnings"]] == ["S", "M3", "M5"]  # execution order: S before M3
     assert all(f"warning: {w}" in stdout for w in data["warnings"])
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import by_hand
 from rerun.chunk import RrdReader
 
 from contourlab.controllers import CONTROLLERS, ControllerSpec
@@ -244,9 +245,27 @@ def test_streamed_recording_matches_the_run(tmp_path, request, machine_fixture):
     # Static programmed path, styles and texts.
     assert static["/program/path"]["LineStrips3D:strips"]
     assert static["/p/contour_error"]["SeriesLines:names"] == ["p"]
-    assert "`contour_error_max_mm`" in static["/p/metrics"]["TextDocument:text"][0]
-    table = static["/metrics"]["TextDocument:text"][0]
-    assert f"| p | {run.metrics.contour_error_max_mm:.4g} | {run.metrics.contour_error_rms_mm:.4g} |" in table
+    # The figures shown are the run's, computed here from its arrays (tests/by_hand.py), to the
+    # 4 digits shown: in the run's own table (value and unit by JSON field) and in the table of
+    # every run.
+    want = by_hand.metrics(planned, run)
+    shown = {}
+    for row in static["/p/metrics"]["TextDocument:text"][0].splitlines():
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        if len(cells) == 3 and cells[2].startswith("`"):
+            shown[cells[2].strip("`")] = cells[1]
+    for key, unit in (("contour_error_max_mm", "mm"), ("contour_error_rms_mm", "mm"),
+                      ("contour_error_max_steady_mm", "mm"), ("tracking_error_max_mm", "mm"), ("command_max_v", "V")):
+        value, shown_unit = shown[key].split()
+        assert shown_unit == unit and float(value) == pytest.approx(want[key], rel=5e-4), (key, shown[key], want[key])
+    assert shown["steps"] == str(want["steps"])
+    table = static["/metrics"]["TextDocument:text"][0].splitlines()
+    assert table[0].startswith("| run | contour max mm | RMS mm | steady max mm | tracking max mm | command max V")
+    row = [c.strip() for c in table[2].strip("|").split("|")]
+    assert row[0] == "p"
+    for cell, key in zip(row[1:], ("contour_error_max_mm", "contour_error_rms_mm", "contour_error_max_steady_mm",
+                                   "tracking_error_max_mm", "command_max_v")):
+        assert float(cell) == pytest.approx(want[key], rel=5e-4), (key, cell, want[key])
     info = static["/program/info"]["TextDocument:text"][0]
     assert f"planned {planned.n_steps}" in info and f"simulated {steps} per run" in info
 

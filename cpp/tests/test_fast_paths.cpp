@@ -1,6 +1,7 @@
 // The simulation's shortcuts agree with the plain computations they replace: the period map of
 // a disturbance-free plant with its RK4 sub-steps, stepping an arc's angle with sine and cosine,
 // the pruned nearest-point walk with an exhaustive search.
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -49,11 +50,44 @@ TEST_CASE("arc points reached by rotating the angle equal the direct ones") {
     }
 }
 
+namespace {
+
+// The test's own description of a piece it built: a line from a to b, or the counter-clockwise
+// half circle in the XY plane from a about c. Its distances are computed here, in closed form,
+// not by Segment::closest.
+struct Piece {
+    bool arc;
+    Vector3 a, b, c;
+};
+
+double distance_to(const Piece& piece, const Vector3& p) {
+    if (!piece.arc) {
+        const Vector3 d = piece.b - piece.a;
+        const double t = std::clamp((p - piece.a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+        return (piece.a + t * d - p).norm();
+    }
+    const double kPi = 3.14159265358979323846;
+    const double r = std::hypot(piece.a.x() - piece.c.x(), piece.a.y() - piece.c.y());
+    const double start = std::atan2(piece.a.y() - piece.c.y(), piece.a.x() - piece.c.x());
+    const double angle = std::atan2(p.y() - piece.c.y(), p.x() - piece.c.x());
+    const double into = std::fmod(angle - start + 4 * kPi, 2 * kPi);  // from the start, counter-clockwise
+    const double dz = p.z() - piece.a.z();
+    if (into <= kPi) {
+        const double rho = std::hypot(p.x() - piece.c.x(), p.y() - piece.c.y());
+        return std::hypot(rho - r, dz);
+    }
+    const Vector3 end(2 * piece.c.x() - piece.a.x(), 2 * piece.c.y() - piece.a.y(), piece.a.z());
+    return std::min((p - piece.a).norm(), (p - end).norm());
+}
+
+}  // namespace
+
 TEST_CASE("nearest point of the pruned walk equals an exhaustive search") {
     // A wandering polyline of short moves with arcs between them, points near it.
     std::mt19937_64 rng(11);
     std::normal_distribution<double> g(0.0, 1.0);
     std::vector<Segment> segs;
+    std::vector<Piece> pieces;
     Vector3 at(0, 0, 0);
     double heading = 0;
     for (int i = 0; i < 400; ++i) {
@@ -62,24 +96,45 @@ TEST_CASE("nearest point of the pruned walk equals an exhaustive search") {
         if (i % 25 == 24) {
             const Vector3 c = at + 0.5 * Vector3(-std::sin(heading), std::cos(heading), 0);
             segs.push_back(Segment::make_arc(at, Vector3(2 * c.x() - at.x(), 2 * c.y() - at.y(), at.z()), c, 2, false, 0));
+            pieces.push_back({true, at, segs.back().end, c});
         } else {
             segs.push_back(Segment::make_line(at, next));
+            pieces.push_back({false, at, next, Vector3::Zero()});
         }
         at = segs.back().end;
     }
     const Path path(segs);
-    int hint = 0;
+    const double window = 2.0;
+    int global = 0;
     for (int k = 0; k < 300; ++k) {
         const int i = (k * 7) % path.size();
         const Vector3 p = path.point(i, 0.5 * path.segment(i).length) + 0.05 * Vector3(g(rng), g(rng), g(rng));
-        hint = i;
-        const FootPoint fp = path.nearest(p, hint, 0.0, 2.0);
-        // Exhaustive over the segments the walk may reach (its window bounds them).
-        double best = 1e300;
+        const FootPoint fp = path.nearest(p, i, 0.0, window);
+        // The answer is a point of the path at the distance reported: its piece, measured here in
+        // closed form, is that far from p, and the point lies on it.
+        const Piece& found = pieces[static_cast<std::size_t>(fp.segment)];
+        CHECK_NEAR(distance_to(found, p), fp.distance, 1e-12);
+        CHECK_NEAR((fp.point - p).norm(), fp.distance, 1e-12);
+        CHECK_NEAR(distance_to(found, fp.point), 0.0, 1e-12);
+        // Exhaustive, in closed form: over the whole path, and over the pieces the walk must reach
+        // (it goes on while the path walked from the hint, here segment i's start, stays under
+        // the distance found plus the window).
+        double best_all = 1e300, best_reach = 1e300;
         for (int j = 0; j < path.size(); ++j) {
-            const double d = (path.segment(j).point(path.segment(j).closest(p, 0.0)) - p).norm();
-            if (std::abs(path.offset(j) - path.offset(i)) < 1.5) best = std::min(best, d);
+            const double d = distance_to(pieces[static_cast<std::size_t>(j)], p);
+            const double walked = j > i ? path.offset(j) - path.offset(i) : j < i ? path.offset(i) - path.offset(j + 1) : 0.0;
+            best_all = std::min(best_all, d);
+            if (walked <= fp.distance + window) best_reach = std::min(best_reach, d);
         }
-        CHECK(fp.distance <= best + 1e-12);
+        // Nothing the walk reaches is nearer, and nothing anywhere is nearer than a path point.
+        CHECK(fp.distance <= best_reach + 1e-12);
+        CHECK(fp.distance >= best_all - 1e-12);
+        // Where the whole path's nearest piece is within reach (the path does not come back near
+        // itself), the walk's answer is the exhaustive one exactly.
+        if (best_reach == best_all) {
+            CHECK_NEAR(fp.distance, best_all, 1e-12);
+            ++global;
+        }
     }
+    CHECK(global >= 290);  // nearly every point: the comparison above is the test, not the exception
 }
