@@ -102,3 +102,83 @@ def first_input(axes, ts, reference, tangent, p, v, *, horizon, q, s, r, lag=0.0
     E = np.column_stack([residuals(np.eye(N * n_axes)[j]) - e for j in range(N * n_axes)])
     U, *_ = np.linalg.lstsq(E, -e, rcond=None)
     return U[:n_axes] + ff(0)
+
+
+# ---------------------------------------------------------------------------------------------
+# A second formulation: the condensed prediction form
+
+
+def design_step(tau: float, kv: float, ts: float):
+    """docs/design.md section 3's closed form of the design model under ZOH, for [p, v]:
+    a = exp(-Ts/tau), p+ = p + tau (1 - a) v + kv (Ts - tau (1 - a)) Vc, v+ = a v + kv (1 - a) Vc."""
+    a = np.exp(-ts / tau)
+    return np.array([[1.0, tau * (1 - a)], [0.0, a]]), np.array([kv * (ts - tau * (1 - a)), kv * (1 - a)])
+
+
+def condensed(axes, ts, tangent, *, horizon, q, s, r, lag=0.0, integral=0.0):
+    """The horizon problem on a window with one fixed unit (or zero) tangent, in the textbook
+    condensed form: the predicted positions P(i) = Phi_i x0 + sum_j Gamma_ij U_j are stacked
+    from the design closed form (not expm, not a stage-by-stage simulation), the cost's
+    residuals are written as one linear map of (U, x0, z0), and the first input's state
+    feedback is read off the normal equations.
+
+    Returns
+    -------
+    K : (q, 2q) or (q, 3q) ndarray
+        u(k) = -K [p_1..p_q, v_1..v_q, (z_1..z_q)] + (terms of the reference window only).
+    """
+    n = len(axes)
+    N = horizon
+    t = unit(tangent) if np.linalg.norm(tangent) > 1e-12 else np.zeros(n)
+    M = np.eye(n) - np.outer(t, t)
+    T = np.outer(t, t)
+    kp = np.array([a[0] for a in axes])
+    # The stacked closed P loop, state [p_1..p_q, v_1..v_q]: x+ = Abar x + B u (+ reference terms).
+    A = np.zeros((2 * n, 2 * n))
+    B = np.zeros((2 * n, n))
+    for i, (_, tau, kv) in enumerate(axes):
+        a_i, b_i = design_step(tau, kv, ts)
+        A[np.ix_([i, n + i], [i, n + i])] = a_i
+        B[[i, n + i], i] = b_i
+    Sp = np.hstack([np.eye(n), np.zeros((n, n))])
+    Abar = A - B @ np.diag(kp) @ Sp
+    nx = 2 * n + (n if integral > 0 else 0)
+    # Position at stage i as a map of U (n*N) and of the initial state (2n): P_i = Fx_i x0 + Fu_i U.
+    Fx = [Sp]
+    Fu = [np.zeros((n, n * N))]
+    X_x, X_u = np.eye(2 * n), np.zeros((2 * n, n * N))
+    for i in range(N):
+        X_x = Abar @ X_x
+        X_u = Abar @ X_u
+        X_u[:, n * i : n * (i + 1)] += B
+        Fx.append(Sp @ X_x)
+        Fu.append(Sp @ X_u)
+    rows_u, rows_x = [], []  # residual = rows_u U + rows_x [x0; z0] + (reference terms)
+
+    def add(weight, W, fu, fx):
+        rows_u.append(np.sqrt(weight) * W @ fu)
+        rows_x.append(np.sqrt(weight) * W @ fx)
+
+    z_u, z_x = np.zeros((n, n * N)), np.zeros((n, nx))
+    if integral > 0:
+        z_x[:, 2 * n :] = np.eye(n)
+    for i in range(N + 1):
+        fx = np.zeros((n, nx))
+        fx[:, : 2 * n] = Fx[i]
+        if i > 0:
+            add(s if i == N else q, -M, Fu[i], fx)  # eps(i) = M (rc - P(i))
+            add(lag, -T, Fu[i], fx)  # the lag error t t^T (rc - P(i))
+            if integral > 0:
+                add(integral, np.eye(n), z_u, z_x)
+        if i < N:
+            e = np.zeros((n, n * N))
+            e[:, n * i : n * (i + 1)] = np.eye(n)
+            add(1.0, np.diag(np.sqrt(np.broadcast_to(np.asarray(r, float), (n,)))), e, np.zeros((n, nx)))
+            if integral > 0:  # z(i+1) = z(i) + Ts eps(i)
+                z_u = z_u + ts * (-M @ Fu[i])
+                z_x = z_x + ts * (-M @ fx)
+    G = np.vstack(rows_u)
+    H = np.vstack(rows_x)
+    # min |G U + H x + c|: U = -(G^T G)^-1 G^T (H x + c); u(k) is the first n entries.
+    gain = np.linalg.solve(G.T @ G, G.T @ H)
+    return gain[:n]
