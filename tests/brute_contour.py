@@ -5,15 +5,16 @@ The geometry is rebuilt here from the program (start, end, centre, plane, turns)
 from the core's Path: lines are measured exactly (closest point, clamped), arcs by dense
 samples every 2 um of arc length. Then step by step the nearest point of the stretch is
 taken: from the previous foot forward, never past the reference, never before where the
-reference was a lag window ago, and a feed sample never against a rapid. Slow and obvious on
-purpose; the reference's position along its block comes from the planner's samples.
+reference was a lag window ago, and a feed sample never against a rapid (a dwell or a stop
+belongs to the move it ends: after a rapid it is no feed sample). Slow and obvious on purpose;
+the reference's position along its block comes from the planner's samples.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from contourlab.program import ARC_CCW, ARC_CW, RAPID
+from contourlab.program import ARC_CCW, ARC_CW, DWELL, RAPID, STOP
 
 ARC_SPACING_MM = 0.002
 
@@ -108,12 +109,20 @@ def contour_error(planned, run, lag_window_steps: int):
     for i, c in enumerate(coords):
         if c >= 0:
             position[:, c] = run.position[:, i]
+    # A block that stands (a dwell, a stop) continues the motion it ends: after a rapid, the tool
+    # is still finishing that rapid. Before any motion, a sample counts as feed.
+    rapid_role = np.zeros(len(program), dtype=bool)
+    last_moving_is_rapid = False
+    for i in range(len(program)):
+        if program.motion[i] not in (DWELL, STOP):
+            last_moving_is_rapid = program.motion[i] == RAPID
+        rapid_role[i] = last_moving_is_rapid
     out = np.empty(len(run.t))
     foot = 0.0
     for k in range(len(run.t)):
         hi = ref_arc[k]
         lo = min(hi, max(foot, ref_arc[k - lag_window_steps] if k >= lag_window_steps else 0.0))
-        feed_sample = program.motion[rows.segment[k]] != RAPID
+        feed_sample = not rapid_role[rows.segment[k]]
         dist, at = path.nearest(position[k], lo, hi, feed_sample)
         if not np.isfinite(dist):  # nothing but rapids on the stretch: its end
             seg = int(rows.segment[k])
