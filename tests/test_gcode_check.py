@@ -193,6 +193,9 @@ def test_check_runs_the_corpus(capsys, tmp_path, planner):
             continue
         assert code == 0, (path, stderr)
         data = json.loads(out.read_text())
-        assert data["blocks"] > 0 and data["cycle_time_s"] > 0
+        assert data["blocks"] > 0
+        # No move is faster than mill-xyz's 500 mm/s (the default machine's rapid rate and
+        # highest feed): the cycle takes at least the path's length at that speed.
+        assert data["cycle_time_s"] >= (data["feed_length_mm"] + data["rapid_length_mm"]) / 500.0 > 0
         lo, hi = np.array(data["bbox_mm"])
         assert (lo <= np.array(data["end_mm"]) + 1e-9).all() and (np.array(data["end_mm"]) <= hi + 1e-9).all()

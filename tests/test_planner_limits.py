@@ -18,21 +18,21 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import hypothesis
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from contourlab.gcode import parse_file, parse_gcode
 from contourlab.machine import Machine
 from contourlab.planner import plan
 from contourlab.program import LINE, RAPID, Program
-
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from corpus import needs_corpus
+from corpus import programs as corpus_programs
 
 ROOT = Path(__file__).resolve().parents[1]
-from corpus import needs_corpus, programs
-
-GOOD = programs("*.ngc", bad=False)
+GOOD = corpus_programs("*.ngc", bad=False)
 OWN = sorted((ROOT / "tests" / "programs").glob("*.ngc")) + sorted((ROOT / "gcode").rglob("*.nc"))
 
 MILL = Machine.preset("mill-xyz").replace(profile="trapezoid")  # closed forms are trapezoids
