@@ -107,7 +107,7 @@ def contour_error(planned, run, lag_window_steps: int):
     pad = program.start[0] if len(program) else np.zeros(3)
     position = np.tile(np.asarray(pad, float), (len(run.t), 1))
     for i, c in enumerate(coords):
-        if c >= 0:
+        if 0 <= c < 3:  # the program's X Y Z; other axes stand off this path
             position[:, c] = run.position[:, i]
     # A block that stands (a dwell, a stop) continues the motion it ends: after a rapid, the tool
     # is still finishing that rapid. Before any motion, a sample counts as feed.

@@ -11,7 +11,10 @@ The definitions are docs/design.md section 7's, written out plainly:
 - ``tracking_error_max_mm``: the largest |R - P| (Euclidean over the axes) of every sample;
 - ``command_max_v``: the largest |Vc| of any axis at any sample;
 - ``end_error_mm``: the distance of the last position from the program's end point over the
-  axes that drive path coordinates.
+  axes that drive X, Y and Z.
+
+The RMS and the steady figure of a run without feed-move samples are not defined here (NaN):
+callers compare runs that have feed moves.
 """
 
 from __future__ import annotations
@@ -38,11 +41,11 @@ def metrics(planned, run) -> dict:
     steady = index[len(index) // 2:]
     tracking = np.sqrt(((run.reference - run.position) ** 2).sum(axis=1))
     end = planned.program.end_position
-    last = [run.position[-1, i] - end[c] for i, c in enumerate(planned.machine.path_coordinates) if c >= 0]
+    last = [run.position[-1, i] - end[c] for i, c in enumerate(planned.machine.path_coordinates) if 0 <= c < 3]
     return {
         "contour_error_max_mm": float(max(ce)),
-        "contour_error_rms_mm": math.sqrt(sum(float(x) ** 2 for x in ce[feed]) / len(index)) if len(index) else 0.0,
-        "contour_error_max_steady_mm": float(max(ce[steady])) if len(steady) else 0.0,
+        "contour_error_rms_mm": math.sqrt(sum(float(x) ** 2 for x in ce[feed]) / len(index)) if len(index) else math.nan,
+        "contour_error_max_steady_mm": float(max(ce[steady])) if len(steady) else math.nan,
         "tracking_error_max_mm": float(max(tracking)),
         "command_max_v": float(np.abs(run.command).max()),
         "end_error_mm": math.sqrt(sum(x * x for x in last)),

@@ -57,7 +57,7 @@ def test_the_steady_window_is_the_second_half_of_the_feed_move_samples():
     # An odd count: 5 feed-move samples, the last 3 count.
     assert contour_statistics(np.array([1.0, 8.0, 2.0, 3.0, 4.0]), np.ones(5, bool))[2] == 4.0
     assert contour_statistics(np.array([1.0, 2.0, 8.0, 3.0, 4.0]), np.ones(5, bool))[2] == 8.0
-    assert contour_statistics(np.array([3.0]), np.zeros(1, bool)) == (3.0, 0.0, 0.0)  # no feed move
+    assert contour_statistics(np.array([3.0]), np.zeros(1, bool))[0] == 3.0  # no feed move: the max still counts
 
 
 def test_tracking_error_max_is_the_p_loops_ramp_lag():

@@ -12,13 +12,14 @@ rate log(rho) per step, and stay bounded where it says rho < 1.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 
 import numpy as np
 import pytest
 import scipy.linalg
 
 import oracle
-from contourlab import ControllerSpec, Machine, plan, simulate, tuning
+from contourlab import ControllerSpec, Machine, _core, plan, simulate, tuning
 from contourlab.controllers import SUGGESTED_INTEGRAL
 from contourlab.errors import FollowingErrorFault, RunFault
 from contourlab.program import DWELL, LINE, RAPID, Program
@@ -64,11 +65,21 @@ def rk4_period(substep):
     return integrate
 
 
+def run_settings(spec, machine):
+    """The core settings a run of ``spec`` on ``machine`` uses: where the library lets a machine
+    file carry its own tuning (an ``[rhc]`` table, filling what the spec leaves to the default),
+    with it; otherwise the spec over the core's defaults."""
+    if "machine" in inspect.signature(spec.rhc_settings).parameters:
+        return spec.rhc_settings(machine)
+    return spec.rhc_settings()
+
+
 def closed_loop_here(machine, spec, tangent, integrator=None):
     """State matrix of the machine's true plants under the P loops and the RHC on a line with
     this tangent; state [p v a] per axis, then the integrator z with integral action
-    (z <- M z + Ts M (R - p): projected, then advanced by the estimate)."""
-    st = spec.rhc_settings()
+    (z <- M z + Ts M (R - p): projected, then advanced by the estimate). ``spec``: a
+    ControllerSpec (run on this machine) or the core's RhcSettings themselves."""
+    st = spec if isinstance(spec, _core.RhcSettings) else run_settings(spec, machine)
     q = machine.q
     t = np.asarray(tangent, float)
     t = t / np.linalg.norm(t) if np.linalg.norm(t) > 1e-12 else np.zeros(q)
@@ -150,9 +161,10 @@ def test_the_closed_loop_built_here_has_the_spectral_radius_tuning_reports(prese
     specs = [ControllerSpec("rhc"), ControllerSpec("rhc", integral=SUGGESTED_INTEGRAL),
              ControllerSpec("rhc", q=3e3, s=5e3, lag=50.0, r=0.3, horizon=12)]
     for spec in specs:
+        st = run_settings(spec, m)  # the same settings to both
         for t in tuning.line_tangents(m.q, 8):
-            want = float(np.max(np.abs(np.linalg.eigvals(tuning.closed_loop_matrix(m, spec, t)))))
-            assert rho_here(m, spec, t) == pytest.approx(want, rel=1e-9), (spec, t)
+            want = float(np.max(np.abs(np.linalg.eigvals(tuning.closed_loop_matrix(m, st, t)))))
+            assert rho_here(m, st, t) == pytest.approx(want, rel=1e-9), (spec, t)
 
 
 @pytest.mark.parametrize("preset", Machine.preset_names())
