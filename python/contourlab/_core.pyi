@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AxisConfig', 'AxisPlantParams', 'BlockMotion', 'Controller', 'CoreError', 'CrossCoupledController', 'CrossCoupledSettings', 'DesignModel', 'DiscreteAxisModel', 'FeedforwardController', 'FootPoint', 'FootTracker', 'MAX_AXES', 'MachineModel', 'MotionRole', 'PController', 'Path', 'PlantOrder', 'RhcController', 'RhcSettings', 'Segment', 'Simulation', 'SimulationChunk', 'SimulationFault', 'SimulationStatus', 'build_info', 'discretise', 'integrate_plant', 'time_control']
+__all__: list[str] = ['AxisConfig', 'AxisPlantParams', 'BlockMotion', 'Controller', 'CoreError', 'CrossCoupledController', 'CrossCoupledSettings', 'DesignModel', 'DiscreteAxisModel', 'FeedforwardController', 'FootPoint', 'FootTracker', 'MAX_AXES', 'MachineModel', 'MotionRole', 'PController', 'Path', 'PlantOrder', 'RhcController', 'RhcSettings', 'Segment', 'Simulation', 'SimulationChunk', 'SimulationFault', 'SimulationStatus', 'build_info', 'discretise', 'integrate_plant', 'plant_period_map', 'time_control']
 class CoreError(ValueError):
     pass
 class DesignModel:
@@ -966,6 +966,11 @@ def integrate_plant(params: AxisPlantParams, vc: typing.SupportsFloat | typing.S
     """
     Integrate one axis under a constant command vc (V) for duration s by RK4 steps of h s;
     returns the final (position mm, velocity mm/s, acceleration mm/s^2).
+    """
+def plant_period_map(params: AxisPlantParams, h: typing.SupportsFloat | typing.SupportsIndex, substeps: typing.SupportsInt | typing.SupportsIndex) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+    """
+    The simulation's own discretisation of one axis over a control period: substeps RK4 steps of
+    h s under a held command, as (Phi (3, 3) over [p mm, v mm/s, a mm/s^2], Gamma (3,) per V).
     """
 def time_control(controller: Controller, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], tangent: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], repeats: typing.SupportsInt | typing.SupportsIndex = 5) -> tuple:
     """
