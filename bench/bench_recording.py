@@ -95,7 +95,7 @@ def main(argv=None) -> int:
         rrd = os.path.join(tmp, "bench.rrd")
 
         # Warm-up: first imports of rerun and its sink are not what is measured.
-        with Recording(rrd, planned, [spec]) as rec:
+        with Recording(rrd, planned, [spec]):
             pass
 
         def record():

@@ -125,7 +125,6 @@ def contour_error(planned, run, lag_window_steps: int):
         feed_sample = not rapid_role[rows.segment[k]]
         dist, at = path.nearest(position[k], lo, hi, feed_sample)
         if not np.isfinite(dist):  # nothing but rapids on the stretch: its end
-            seg = int(rows.segment[k])
             dist, at = float(np.linalg.norm(rows.reference[k] - run.position[k])), hi
         out[k] = dist
         foot = at

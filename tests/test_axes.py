@@ -9,21 +9,18 @@ brute-force minimisation over densely sampled points.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from contourlab import _core
-from contourlab.cli import main
 from contourlab.errors import GCodeError, PlanningError
 from contourlab.gcode import parse_gcode
 from contourlab.geometry import build_path
 from contourlab.machine import Machine
 from contourlab.planner import plan
-from contourlab.program import LINE, RAPID
+from cli_json import check_json
 
 
 def machine_file(tmp_path, axes: str, **extra_fields) -> Path:
@@ -42,14 +39,6 @@ def machine_file(tmp_path, axes: str, **extra_fields) -> Path:
     path = tmp_path / f"mill-xyz{axes.lower()}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-def check_json(tmp_path, text, *options, name="p.ngc"):
-    prog = tmp_path / name
-    prog.write_text(text)
-    out = tmp_path / (name + ".json")
-    assert main(["check", str(prog), "--json", str(out), *map(str, options)]) == 0
-    return json.loads(out.read_text())
 
 
 def same_path(tmp_path, text, by_hand, *options, axes=""):

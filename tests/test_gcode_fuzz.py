@@ -236,6 +236,15 @@ def test_mutated_programs_same_outcome_through_the_exact_lexer(text):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
+def _with_junk(lines, edits):
+    """The program text of ``lines`` with each (line index, junk) edit inserted into its line."""
+    lines = list(lines)
+    for at, junk in edits:
+        if at < len(lines):
+            lines[at] = lines[at][: len(junk)] + junk + lines[at][len(junk):]
+    return "\n".join(lines) + "\n"
+
+
 _LANGUAGE_LINES = [
     "#1 = [#1 + 1]", "#<a> = 2", "#<_g> = [#<_g> + 1]", "G1 X[#1 * 2] Y#<a> F100", "G0 X[SIN[#1] * 10]",
     "o1 while [#1 LT 5]", "o1 endwhile", "o2 if [#1 EQ 2]", "o2 elseif [#1 GT 3]", "o2 else", "o2 endif",
@@ -253,10 +262,7 @@ _LANGUAGE_LINES = [
 def test_language_soup_gives_gcode_errors_or_valid_programs(lines, edits):
     # loops and subroutines in any order and nesting, with junk inserted: only GCodeErrors on
     # real lines, never a hang (the iteration limit) or another exception
-    for at, junk in edits:
-        if at < len(lines):
-            lines[at] = lines[at][: len(junk)] + junk + lines[at][len(junk):]
-    text = "\n".join(lines) + "\n"
+    text = _with_junk(lines, edits)
     try:
         program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
     except GCodeError as exc:
@@ -291,10 +297,7 @@ def test_extra_axes_and_rotation_soup_gives_gcode_errors_or_valid_programs(lines
     from contourlab.machine import Axis, Machine
     from contourlab.planner import plan
 
-    for at, junk in edits:
-        if at < len(lines):
-            lines[at] = lines[at][: len(junk)] + junk + lines[at][len(junk):]
-    text = "\n".join(lines) + "\n"
+    text = _with_junk(lines, edits)
     try:
         program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
     except GCodeError as exc:

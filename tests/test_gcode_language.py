@@ -10,7 +10,6 @@ wording and for the file, line and column they name.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -21,19 +20,11 @@ from contourlab.cli import main
 from contourlab.errors import GCodeError
 from contourlab.gcode import parse_file, parse_gcode
 from contourlab.program import DWELL, LINE, RAPID, STOP
+from cli_json import check_json
 
 PROGRAMS = Path(__file__).resolve().parent / "programs"
 TOOLS = PROGRAMS / "tools.tbl"
 SUBS = PROGRAMS / "subs"
-
-
-def check_json(tmp_path, text, *options, name="p.ngc"):
-    """``contourlab check --json`` of a program text: the JSON as a dict."""
-    prog = tmp_path / name
-    prog.write_text(text)
-    out = tmp_path / (name + ".json")
-    assert main(["check", str(prog), "--json", str(out), *map(str, options)]) == 0
-    return json.loads(out.read_text())
 
 
 def same_path(tmp_path, text, by_hand, *options, blocks=True):

@@ -16,7 +16,7 @@ import pytest
 import by_hand
 from rerun.chunk import RrdReader
 
-from contourlab.controllers import CONTROLLERS, ControllerSpec
+from contourlab.controllers import ControllerSpec
 from contourlab.machine import Machine
 from contourlab.planner import plan
 from contourlab.program import ARC_CCW, DWELL, LINE, RAPID, Program

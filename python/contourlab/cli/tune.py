@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
 from ..controllers import ESTIMATORS, RHC_DEFAULTS
 from ..errors import OptionError, RunFault

@@ -31,7 +31,6 @@ directory (after the subroutine path), as LinuxCNC looks in PROGRAM_PREFIX.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from ..errors import GCodeError
@@ -39,7 +38,7 @@ from ..program import Program
 from .assemble import build_program
 from .interpreter import Interpreter
 from .owords import Source
-from .problems import LexError, LineError, SourceError
+from .problems import LexError, SourceError
 from .runner import TRAILING_SPACE, LinePlace, column_of, run
 from .tooltable import ToolTable, read_tool_table
 
