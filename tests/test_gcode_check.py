@@ -178,7 +178,7 @@ def test_check_bad_program_exits_2_with_one_compiler_style_line(capsys, tmp_path
 
 def test_check_unreadable_and_unknown_machine(capsys, tmp_path, planner):
     code, _, stderr = run_check(capsys, tmp_path / "missing.ngc")
-    assert code == 2 and stderr.startswith(f"{tmp_path / 'missing.ngc'}:0:0: error: cannot read program")
+    assert code == 2 and stderr.startswith(f"{tmp_path / 'missing.ngc'}: error: cannot read program")
     code, _, stderr = run_check(capsys, PROGRAMS / "inch_units.ngc", "--machine", "no-such-machine")
     assert code == 2 and "unknown machine" in stderr
 

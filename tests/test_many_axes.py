@@ -50,14 +50,14 @@ def helix_program():
 def test_a_helix_on_a_machine_with_more_axes_is_the_three_axis_run(letters, spec):
     mill = Machine.preset("mill-xyz")
     big = mill.replace(name=f"mill-xyz{letters.lower()}", axes=tuple(mill.axes) + tuple(extra_axes(letters)))
-    assert big.q == 3 + len(letters) and big.axis_names == "XYZ" + letters
+    assert big.n_axes == 3 + len(letters) and big.axis_names == "XYZ" + letters
     planned = plan(helix_program(), big)
     run = simulate(planned, spec)
     # The slower extra drives make the settling tail longer: the three-axis run gets the same.
     three_planned = plan(helix_program(), mill)
     assert three_planned.n_steps == planned.n_steps
     three = simulate(three_planned, spec, settle_s=settle_time(big))
-    assert run.position.shape == (len(run.t), big.q)
+    assert run.position.shape == (len(run.t), big.n_axes)
     # The extra axes are commanded to stand and do, exactly: the controllers leave them alone.
     np.testing.assert_array_equal(run.reference[:, 3:], 0.0)
     np.testing.assert_array_equal(run.position[:, 3:], 0.0)

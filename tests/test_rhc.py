@@ -223,13 +223,13 @@ def test_box_constrained_first_input_is_the_minimum_of_the_horizon_cost_over_the
 
 def _affine_problem(m, reference, tangent, p, v, N):
     """(E, e) with the default horizon cost = ||E U + e||^2, probed from a forward simulation."""
-    e = _residuals(m, reference, tangent, p, v, N, np.zeros(N * m.q))
-    E = np.column_stack([_residuals(m, reference, tangent, p, v, N, np.eye(N * m.q)[j]) - e for j in range(N * m.q)])
+    e = _residuals(m, reference, tangent, p, v, N, np.zeros(N * m.n_axes))
+    E = np.column_stack([_residuals(m, reference, tangent, p, v, N, np.eye(N * m.n_axes)[j]) - e for j in range(N * m.n_axes)])
     return E, e
 
 
 def _residuals(m, reference, tangent, p, v, N, U):
-    q = m.q
+    q = m.n_axes
     d = RHC_DEFAULTS
     models = [oracle.discretised(a.design_tau, a.design_kv, m.ts) for a in m.axes]
     kp = np.array([a.kp for a in m.axes])

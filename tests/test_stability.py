@@ -76,7 +76,7 @@ def closed_loop_here(machine, spec, tangent, integrator=None):
     (z <- M z + Ts M (R - p): projected, then advanced by the estimate). ``spec``: a
     ControllerSpec (run on this machine) or the core's RhcSettings themselves."""
     st = spec if isinstance(spec, _core.RhcSettings) else run_settings(spec, machine)
-    q = machine.q
+    q = machine.n_axes
     t = np.asarray(tangent, float)
     t = t / np.linalg.norm(t) if np.linalg.norm(t) > 1e-12 else np.zeros(q)
     M = np.eye(q) - np.outer(t, t)
@@ -158,7 +158,7 @@ def test_the_closed_loop_built_here_has_the_spectral_radius_tuning_reports(prese
              ControllerSpec("rhc", q=3e3, s=5e3, lag=50.0, r=0.3, horizon=12)]
     for spec in specs:
         st = run_settings(spec, m)  # the same settings to both
-        for t in tuning.line_tangents(m.q, 8):
+        for t in tuning.line_tangents(m.n_axes, 8):
             want = float(np.max(np.abs(np.linalg.eigvals(tuning.closed_loop_matrix(m, st, t)))))
             assert rho_here(m, st, t, rk4_period(m.substep)) == pytest.approx(want, rel=1e-9), (spec, t)
 
@@ -167,7 +167,7 @@ def test_the_closed_loop_built_here_has_the_spectral_radius_tuning_reports(prese
 def test_the_default_tuning_is_stable_on_every_preset_by_the_closed_loop_built_here(preset):
     m = Machine.preset(preset)
     for spec in (ControllerSpec("rhc"), ControllerSpec("rhc", integral=SUGGESTED_INTEGRAL)):
-        worst = max(rho_here(m, spec, t) for t in tuning.line_tangents(m.q))
+        worst = max(rho_here(m, spec, t) for t in tuning.line_tangents(m.n_axes))
         assert worst < 0.97, (spec, worst)
 
 

@@ -40,15 +40,18 @@ class GCodeError(_ProgramPlaceError):
     file : str or None
         Program file name (None for text parsed without one).
     line : int
-        1-based line number.
+        1-based line number; 0 where the problem is the whole file (it cannot be read).
     column : int
-        1-based column of the offending word.
+        1-based column of the offending word; 0 with line 0.
     message : str
         What is wrong, naming the feature.
     """
 
     def __str__(self) -> str:
-        return f"{self.file or '<string>'}:{self.line}:{self.column}: error: {self.message}"
+        where = self.file or "<string>"
+        if self.line:
+            where += f":{self.line}:{self.column}"
+        return f"{where}: error: {self.message}"
 
 
 class PlanningError(_ProgramPlaceError):

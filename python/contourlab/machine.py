@@ -214,8 +214,8 @@ class Machine:
         return "".join(a.name for a in self.axes)
 
     @property
-    def q(self) -> int:
-        """Number of axes."""
+    def n_axes(self) -> int:
+        """Number of axes (q in the paper's equations; not the contour weight Q)."""
         return len(self.axes)
 
     @property

@@ -402,7 +402,7 @@ class PlannedPath:
         """
         if not 0 <= start <= stop:
             raise ValueError(f"bad sample range [{start}, {stop})")
-        q = self.machine.q
+        q = self.machine.n_axes
         k = np.arange(start, stop, dtype=np.int64)
         t = k * self.machine.ts
         n = k.shape[0]

@@ -213,7 +213,7 @@ def simulate(
     is_feed_motion = np.zeros(max(len(program), 1), dtype=bool)
     if len(program):
         is_feed_motion[: len(program)] = np.isin(program.motion, (LINE, ARC_CW, ARC_CCW))
-    acc = _Accumulator(total, machine.q, keep)
+    acc = _Accumulator(total, machine.n_axes, keep)
     wall = 0.0  # simulation and sampling only: recorders' time in on_chunk is theirs
     done = 0
     while done < total:
@@ -309,7 +309,7 @@ def start_position(program, machine) -> np.ndarray:
 def _axis_values(program, machine, row: int, which: str) -> np.ndarray:
     xyz = getattr(program, which)[row] if len(program) else np.zeros(3)
     extra = getattr(program, "extra_" + which)[row] if len(program) else np.zeros(len(program.extra_axes))
-    out = np.zeros(machine.q)
+    out = np.zeros(machine.n_axes)
     for i, axis in enumerate(machine.axes):
         if axis.name in "XYZ":
             out[i] = xyz["XYZ".index(axis.name)]
@@ -324,7 +324,7 @@ def _end_error(position, program, machine) -> float:
     if position is None or not len(program):
         return 0.0
     end = _axis_values(program, machine, -1, "end")
-    d = np.asarray(position, dtype=float)[: machine.q] - end
+    d = np.asarray(position, dtype=float)[: machine.n_axes] - end
     return float(np.sqrt(np.sum(np.square(d)))) if d.size else 0.0
 
 

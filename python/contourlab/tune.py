@@ -146,7 +146,7 @@ def evaluate(planned: Sequence, spec: ControllerSpec, *, objective: str = "stead
         ev.verdict, ev.reason = "unstable", f"spectral radius {check.radius:.4g} >= {radius_limit:g}"
         return ev
     for p in planned:
-        peak = np.zeros(machine.q)  # per axis, V: the metrics hold only the largest of all axes
+        peak = np.zeros(machine.n_axes)  # per axis, V: the metrics hold only the largest of all axes
 
         def track(chunk, peak=peak):
             np.maximum(peak, np.abs(chunk.command).max(axis=0, initial=0.0), out=peak)

@@ -66,7 +66,7 @@ def _true_plant(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
     """The simulation's own discretisation: the core composes the RK4 sub-steps of every axis
     into one period map (see true_plant); the loads and Coulomb friction, which do not change
     the loop's stability, are left out."""
-    q = machine.q
+    q = machine.n_axes
     core = machine.to_core()
     phi = np.zeros((3 * q, 3 * q))
     gam = np.zeros((3 * q, q))
@@ -99,7 +99,7 @@ def rhc_gain(machine: Machine, settings, tangent) -> np.ndarray:
     a_bar, b, _ = rhc_numpy.closed_loop_model(
         [a.design_tau for a in machine.axes], [a.design_kv for a in machine.axes], [a.kp for a in machine.axes], machine.ts
     )
-    nq = machine.q
+    nq = machine.n_axes
     horizon = st.horizon
     c, _ = rhc_numpy.stage_output(tangent, np.zeros(nq))
     a_seq = [a_bar] * horizon
@@ -133,7 +133,7 @@ def closed_loop_matrix(machine: Machine, settings, tangent) -> np.ndarray:
     """
     st = _settings(settings, machine)
     phi, gam = true_plant(machine)
-    nq = machine.q
+    nq = machine.n_axes
     t = np.asarray(tangent, dtype=float)
     norm = np.linalg.norm(t)
     t = t / norm if norm > 1e-12 else np.zeros(nq)
@@ -196,7 +196,7 @@ def spectral_radius(machine: Machine, settings=None, directions: int = 24, *, wo
     """
     st = _settings(settings, machine)
     worst, where = 0.0, None
-    for t in line_tangents(machine.q, directions):
+    for t in line_tangents(machine.n_axes, directions):
         ev = np.linalg.eigvals(closed_loop_matrix(machine, st, t))
         rho = float(np.max(np.abs(ev)))
         if rho > worst or where is None:
@@ -246,7 +246,7 @@ def _stability(machine: Machine, settings_key: tuple) -> Stability:
     except (np.linalg.LinAlgError, ValueError):
         # Weights so extreme that the recursion or the eigenvalues break down in floating
         # point: no loop built on them can be trusted.
-        radius, tangent = math.inf, np.zeros(machine.q)
+        radius, tangent = math.inf, np.zeros(machine.n_axes)
     if not math.isfinite(radius):
         radius = math.inf
     return Stability(radius, tuple(float(x) for x in tangent), radius < STABILITY_LIMIT)
