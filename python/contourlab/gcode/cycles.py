@@ -92,61 +92,13 @@ def run_cycle(ip, motion: int, v: dict) -> None:
         raise LineError(f"R less than {c_letter} in cycle in {_PLANE[ip.normal]} plane (R is the retract "
                         f"height, {c_letter} the bottom)", (("L", "R", 1),))
 
-    def point(a, b, c):
-        p = [0.0, 0.0, 0.0]
-        p[a_ax], p[b_ax], p[c_ax] = a, b, c
-        return p
-
-    def traverse(a, b, c):
-        ip.move_program(0, point(a, b, c))
-
-    def feed(a, b, c):
-        ip.move_program(10, point(a, b, c))
-
+    cycle = _Cycle(ip, motion, (a_ax, b_ax, c_ax), r, cc)
     if old_cc < r:
-        traverse(current[a_ax], current[b_ax], r)
+        cycle.traverse(current[a_ax], current[b_ax], r)
         old_cc = r
         current_cc = old_cc
-    clear_cc = r if ip.retract_r_plane else old_cc
-
-    p_word, q_word = v.get("P"), v.get("Q")
-    dwell = 0.0
-    delta = 0.0
-    peck_clearance = PECK_CLEARANCE_MM / ip.scale if p_word is None else p_word
-    if motion in (820, 860, 880, 890):
-        if first and p_word is None:
-            raise LineError(f"Dwell time P word missing with {gname(motion)}", keys)
-        dwell = ip.cycle_p if p_word is None else p_word
-        ip.cycle_p = dwell
-    elif motion in (740, 840):
-        dwell = ip.cycle_p if p_word is None else p_word
-        ip.cycle_p = dwell
-    if motion in (730, 830):
-        if first and q_word is None:
-            raise LineError(f"Q word missing with {gname(motion)}", keys)
-        delta = ip.cycle_q if q_word is None else q_word
-        ip.cycle_q = delta
-        if delta <= 0.0:
-            raise LineError("Negative or zero q value used", (("L", "Q", 1),))
-    if motion in (740, 840, 860, 870, 880):
-        if ip.spindle == 0:
-            raise LineError(f"Spindle not turning in {gname(motion)}", keys)
-        if motion == 840 and ip.spindle < 0:
-            raise LineError("Spindle turning counterclockwise in G84", keys)
-        if motion == 740 and ip.spindle > 0:
-            raise LineError("Spindle turning clockwise in G74", keys)
-    if motion == 870:
-        ijk = []
-        for letter, attr in (("I", "cycle_i"), ("J", "cycle_j"), ("K", "cycle_k")):
-            value = v.get(letter)
-            if value is None:
-                if first:
-                    raise LineError(f"{letter} word missing with G87", keys)
-                value = getattr(ip, attr)
-            setattr(ip, attr, value)
-            ijk.append(value)
-        gi, gj, gk = ijk
-        middle = cc + gk if not ip.absolute else gk
+    cycle.clear_cc = r if ip.retract_r_plane else old_cc
+    cycle.read_words(v, first, keys)
 
     for repeat in range(repeats, 0, -1):
         aa += a_inc
@@ -158,63 +110,127 @@ def run_cycle(ip, motion: int, v: dict) -> None:
             rad, theta = math.hypot(aa, bb) + radius_inc, math.atan2(bb, aa) + theta_inc
             aa, bb = rad * math.cos(theta), rad * math.sin(theta)
         if repeat == repeats and current_cc > r:
-            traverse(aa, bb, current_cc)
-            traverse(aa, bb, r)
+            cycle.traverse(aa, bb, current_cc)
+            cycle.traverse(aa, bb, r)
         else:
-            traverse(aa, bb, clear_cc)
-            if clear_cc > r:
-                traverse(aa, bb, r)
+            cycle.traverse(aa, bb, cycle.clear_cc)
+            if cycle.clear_cc > r:
+                cycle.traverse(aa, bb, r)
+        cycle.hole(aa, bb)
+    ip.cycle_cc = c_number
+    ip.cycle_l = repeats
+    ip.cycle_r = r_word
+    ip.motion_mode = motion
+
+
+class _Cycle:
+    """One block's cycle: its heights (program units along the drilling axis: ``r`` the
+    retract plane, ``cc`` the bottom, ``clear_cc`` where each hole ends), its words (dwell,
+    peck, G87's offsets) and the moves of one hole."""
+
+    def __init__(self, ip, motion: int, axes, r: float, cc: float):
+        self.ip, self.motion, self.axes = ip, motion, axes
+        self.r, self.cc, self.clear_cc = r, cc, r
+        self.dwell = self.delta = 0.0
+        self.peck_clearance = PECK_CLEARANCE_MM / ip.scale
+        self.back_offset = (0.0, 0.0)
+        self.middle = cc
+
+    def point(self, a: float, b: float, c: float) -> list:
+        p = [0.0, 0.0, 0.0]
+        a_ax, b_ax, c_ax = self.axes
+        p[a_ax], p[b_ax], p[c_ax] = a, b, c
+        return p
+
+    def traverse(self, a: float, b: float, c: float) -> None:
+        self.ip.move_program(0, self.point(a, b, c))
+
+    def feed(self, a: float, b: float, c: float) -> None:
+        self.ip.move_program(10, self.point(a, b, c))
+
+    def read_words(self, v: dict, first: bool, keys) -> None:
+        """P (dwell, or a peck's back-off), Q (peck depth), I J K (G87), carried over from the
+        series' earlier blocks where this one omits them; the spindle direction G74/G84/G86/G87/G88
+        need."""
+        ip, motion = self.ip, self.motion
+        p_word, q_word = v.get("P"), v.get("Q")
+        if p_word is not None:
+            self.peck_clearance = p_word
+        if motion in (820, 860, 880, 890):
+            if first and p_word is None:
+                raise LineError(f"Dwell time P word missing with {gname(motion)}", keys)
+            self.dwell = ip.cycle_p = ip.cycle_p if p_word is None else p_word
+        elif motion in (740, 840):
+            self.dwell = ip.cycle_p = ip.cycle_p if p_word is None else p_word
+        if motion in (730, 830):
+            if first and q_word is None:
+                raise LineError(f"Q word missing with {gname(motion)}", keys)
+            self.delta = ip.cycle_q = ip.cycle_q if q_word is None else q_word
+            if self.delta <= 0.0:
+                raise LineError("Negative or zero q value used", (("L", "Q", 1),))
+        if motion in (740, 840, 860, 870, 880):
+            if ip.spindle == 0:
+                raise LineError(f"Spindle not turning in {gname(motion)}", keys)
+            if motion == 840 and ip.spindle < 0:
+                raise LineError("Spindle turning counterclockwise in G84", keys)
+            if motion == 740 and ip.spindle > 0:
+                raise LineError("Spindle turning clockwise in G74", keys)
+        if motion == 870:
+            ijk = []
+            for letter, attr in (("I", "cycle_i"), ("J", "cycle_j"), ("K", "cycle_k")):
+                value = v.get(letter)
+                if value is None:
+                    if first:
+                        raise LineError(f"{letter} word missing with G87", keys)
+                    value = getattr(ip, attr)
+                setattr(ip, attr, value)
+                ijk.append(value)
+            self.back_offset = (ijk[0], ijk[1])
+            self.middle = self.cc + ijk[2] if not ip.absolute else ijk[2]
+
+    def hole(self, aa: float, bb: float) -> None:
+        """The cycle's body at (aa, bb), from R down to the bottom and out to the clearance."""
+        motion, r, cc, clear_cc = self.motion, self.r, self.cc, self.clear_cc
+        feed, traverse = self.feed, self.traverse
         if motion == 810:
             feed(aa, bb, cc)
             traverse(aa, bb, clear_cc)
-        elif motion == 820:
+        elif motion in (820, 860):
             feed(aa, bb, cc)
-            ip.dwell(dwell)
+            self.ip.dwell(self.dwell)
             traverse(aa, bb, clear_cc)
         elif motion in (730, 830):
-            depth = r - delta
+            depth = r - self.delta
             while depth > cc:
                 feed(aa, bb, depth)
                 if motion == 830:
                     traverse(aa, bb, r)
-                traverse(aa, bb, depth + peck_clearance)
-                depth -= delta
+                traverse(aa, bb, depth + self.peck_clearance)
+                depth -= self.delta
             feed(aa, bb, cc)
             traverse(aa, bb, clear_cc)
-        elif motion in (740, 840):
+        elif motion in (740, 840, 890):
             feed(aa, bb, cc)
-            ip.dwell(dwell)
+            self.ip.dwell(self.dwell)
             feed(aa, bb, clear_cc)
         elif motion == 850:
             feed(aa, bb, cc)
             feed(aa, bb, r)
             traverse(aa, bb, clear_cc)
-        elif motion == 860:
-            feed(aa, bb, cc)
-            ip.dwell(dwell)
-            traverse(aa, bb, clear_cc)
         elif motion == 870:
-            oa, ob = aa + gi, bb + gj
+            oa, ob = aa + self.back_offset[0], bb + self.back_offset[1]
             traverse(oa, ob, r)
             traverse(oa, ob, cc)
             traverse(aa, bb, cc)
-            feed(aa, bb, middle)
+            feed(aa, bb, self.middle)
             feed(aa, bb, cc)
             traverse(oa, ob, cc)
             traverse(oa, ob, clear_cc)
             traverse(aa, bb, clear_cc)
         elif motion == 880:
             feed(aa, bb, cc)
-            ip.dwell(dwell)
-            ip.stop()
+            self.ip.dwell(self.dwell)
+            self.ip.stop()
             # The operator retracts by hand after the stop; LinuxCNC then takes the tool to be at
             # the clearance height, so the path continues from there.
             traverse(aa, bb, clear_cc)
-        elif motion == 890:
-            feed(aa, bb, cc)
-            ip.dwell(dwell)
-            feed(aa, bb, clear_cc)
-    ip.cycle_cc = c_number
-    ip.cycle_l = repeats
-    ip.cycle_r = r_word
-    ip.motion_mode = motion

@@ -27,8 +27,8 @@ from pathlib import Path
 
 from ..program import ARC_CCW, ARC_CW, DWELL, LINE, RAPID, STOP
 from .arcs import arc_center, check_arc_words
-from .codes import (CYCLES, G_AXIS_USERS, G_CACHE, G_SUPPORTED, G_UNSUPPORTED, G_WARN, M_CACHE, M_GROUPS,
-                    M_MAX_PER_LINE, M_UNSUPPORTED, M_WARN, MM_PER_INCH, EXTRA_AXIS_WORDS, gname)
+from .block import Block, check_block
+from .codes import EXTRA_AXIS_WORDS, G_CACHE, M_CACHE, M_WARN, MM_PER_INCH, gname
 from .cycles import run_cycle
 from .expressions import check_integer
 from .owords import Flow, Source
@@ -464,8 +464,8 @@ class Interpreter:
         self._apply_settings(block.settings)
         if not block.words:
             return None
-        v, gl, ml, extra = collect(block.words)
-        self.execute(v, gl, ml, extra)
+        v, g_codes, m_codes, extra = collect(block.words)
+        self.execute(v, g_codes, m_codes, extra)
         return None
 
     def _apply_settings(self, settings) -> None:
@@ -475,168 +475,44 @@ class Interpreter:
         for target, value, _ in settings:
             params.assign(target, value)
 
-    def execute(self, v: dict, gl, ml, extra) -> None:
-        """Run one block of collected words (program units) in LinuxCNC's order; ``extra`` is
-        true when the block has words of the extra axes A B C U V W."""
-        x, y, z = v.get("X"), v.get("Y"), v.get("Z")
-        ew = {a: v[a] for a in "ABCUVW" if a in v} if extra else None
-        polar = "@" in v or "^" in v
-        # ---- G codes into modal groups
-        groups = {}
-        if gl is not None:
-            for c in gl:
-                group = G_SUPPORTED.get(c)
-                if group is None:
-                    unsupported = G_UNSUPPORTED.get(c)
-                    if unsupported is not None:
-                        raise LineError(f"{unsupported[1]} ({gname(c)}) is not supported", (("G", c),))
-                    raise LineError(f"Unknown G code used: {gname(c)}", (("G", c),))
-                prev = groups.get(group)
-                if prev is not None:
-                    if group == 1 and c == 800:
-                        continue  # rs274ngc: G80 beside another motion code is ignored
-                    if not (group == 1 and prev == 800):
-                        raise LineError(f"Two G codes used from the same modal group: {gname(prev)} and {gname(c)}",
-                                        (("G", c, 2 if prev == c else 1),))
-                groups[group] = c
-            for group in (7, 13, 14):
-                c = groups.get(group)
-                if c is not None:
-                    self.warn(gname(c), G_WARN[c])
-        g_motion = groups.get(1)
-        g_mode0 = groups.get(0)
-        g_tlo = groups.get(8)
-        # ---- M codes into modal groups
-        mg = {}
-        user_m = None
-        if ml is not None:
-            if len(ml) > M_MAX_PER_LINE:
-                raise LineError(f"Too many M codes on line (at most {M_MAX_PER_LINE})",
-                                (("L", "M", M_MAX_PER_LINE + 1),))
-            for c in ml:
-                if 100 <= c <= 199:
-                    group = 11
-                    user_m = c
-                else:
-                    group = M_GROUPS.get(c)
-                if group is None:
-                    if c < 0:
-                        raise LineError(f"Negative M code used: M{c}", (("M", c),))
-                    if c > 199:
-                        raise LineError(f"M code greater than 199: M{c}", (("M", c),))
-                    if c in M_UNSUPPORTED:
-                        raise LineError(f"{M_UNSUPPORTED[c]} (M{c}) is not supported", (("M", c),))
-                    raise LineError(f"Unknown M code used: M{c}", (("M", c),))
-                if group in mg:
-                    raise LineError(f"Two M codes used from the same modal group: M{mg[group]} and M{c}",
-                                    (("M", c, 2 if mg[group] == c else 1),))
-                mg[group] = c
-        m_stop = mg.get(4)
-        m_io = mg.get(5)
-        m_override = mg.get(9)
+    def execute(self, v: dict, g_codes, m_codes, extra) -> None:
+        """Run one line of collected words (program units) in LinuxCNC's order: checked into a
+        Block, then its feed, spindle, tool and M codes, its modes, its motion, its stop.
+        ``g_codes``/``m_codes`` are the codes in line order (None where there are none),
+        ``extra`` is true when the line has words of the extra axes A B C U V W."""
+        block = check_block(v, g_codes, m_codes, extra, self.motion_mode, self.normal)
+        for word, what in block.warnings:
+            self.warn(word, what)
+        self._execute_feed_tool_and_m_codes(block)
+        self._execute_modes(block)
+        motion = block.motion
+        if motion == 0 or motion == 10:
+            self._straight(block)
+        elif block.is_arc:
+            self._arc(block)
+        elif block.is_cycle:
+            if block.extra_words:
+                letter = next(iter(block.extra_words))
+                raise LineError(f"Cannot put {'an' if letter in 'AU' else 'a'} {letter} in canned cycle",
+                                (("L", letter, 1),))
+            run_cycle(self, motion, block.words)
+        elif motion == 800:
+            self._end_cycle_series()
+            self.motion_mode = 800
+        m_stop = block.m.get(4)
+        if m_stop is not None:
+            if m_stop in (0, 1, 60):
+                if m_stop == 60:
+                    self.warn("M60", M_WARN[60])
+                self.stop()
+            else:
+                raise ProgramEnd
 
-        # ---- which code the axis words belong to (rs274ngc enhance_block)
-        axis_flag = x is not None or y is not None or z is not None or polar or extra
-        if polar:
-            if x is not None or y is not None:
-                raise LineError("Cannot use polar coordinates (@, ^) with X or Y words", (("AXIS",),))
-            if self.normal != 2:
-                raise LineError("polar coordinates (@, ^) need the XY plane (G17)", (("AXIS",),))
-        vi, vj, vk = v.get("I"), v.get("J"), v.get("K")
-        ijk_flag = vi is not None or vj is not None or vk is not None
-        axis_user = g_mode0 if g_mode0 in G_AXIS_USERS else (431 if g_tlo in (431, 432) and axis_flag else None)
-        if g_motion is not None:
-            if g_motion == 800 and axis_flag and axis_user is None:
-                raise LineError("Cannot use axis values with G80", (("AXIS",),))
-            if axis_user is not None and axis_flag and g_motion != 800:
-                raise LineError(f"Cannot use two G codes that both use axis values: {gname(g_motion)} and "
-                                f"{gname(axis_user)}", (("G", axis_user),))
-            mtb = g_motion
-        elif axis_flag and axis_user is None:
-            if self.motion_mode == 800:
-                raise LineError("Cannot use axis values without a G code that uses them "
-                                "(no motion mode is active: program G0, G1, G2 or G3)", (("AXIS",),))
-            mtb = self.motion_mode
-        elif ijk_flag and (self.motion_mode == 20 or self.motion_mode == 30) and axis_user is None:
-            mtb = self.motion_mode
-        else:
-            mtb = -1
-        is_arc = mtb == 20 or mtb == 30
-        is_cycle = mtb in CYCLES
-        if polar and not (mtb in (0, 10) or is_cycle):
-            raise LineError("polar coordinates (@, ^) are only supported with G0, G1 and canned cycles",
-                            (("AXIS",),))
-
-        if g_mode0 == 530 and mtb not in (0, 10):
-            raise LineError("Must use G0 or G1 with G53", (("G", 530),))
-        motion_keys = (("G", mtb), ("AXIS",), ("FIRST",))
-
-        # ---- words that need a code to use them (rs274ngc check_items)
-        vp, vq, vr, vl, ve, vh, vd = (v.get(k) for k in "PQRLEHD")
-        g10 = g_mode0 == 100
-        if g_mode0 == 40:
-            if vp is None:
-                raise LineError("Dwell time missing with G4 (P word, seconds)", (("G", 40),))
-            if is_arc:
-                raise LineError("G4 not allowed with G2 or G3 because they both use P", (("G", 40),))
-        if ijk_flag and not (is_arc or mtb == 870):
-            letter = "I" if vi is not None else "J" if vj is not None else "K"
-            raise LineError(f"{letter} word with no G2 or G3 to use it", (("L", letter, 1),))
-        if vr is not None and not (is_arc or is_cycle or g10):
-            raise LineError("R word with no G code that uses it", (("L", "R", 1),))
-        if vd is not None:
-            raise LineError("D word with no G41 or G42 to use it (cutter radius compensation is not "
-                            "supported)", (("L", "D", 1),))
-        if vh is not None:
-            if vh < 0:
-                raise LineError("Negative H word used", (("L", "H", 1),))
-            if g_tlo not in (430, 432):
-                raise LineError("H word with no G43 or G43.2 to use it", (("L", "H", 1),))
-        if vl is not None:
-            if vl < 0:
-                raise LineError("Negative L word used", (("L", "L", 1),))
-            if not (g10 or is_cycle or m_io == 66):
-                raise LineError("L word with no canned cycle or G10 to use it", (("L", "L", 1),))
-        if ve is not None and m_io not in (66, 67, 68):
-            raise LineError("E word with no M66, M67 or M68 to use it (G-code numbers have no exponent)",
-                            (("L", "E", 1),))
-        turns = 0
-        g_control = groups.get(13)
-        if vp is not None:
-            if vp < 0.0 and not g10:
-                raise LineError("Negative P word used", (("L", "P", 1),))
-            if not (g_mode0 == 40 or g10 or g_control == 640 or is_arc or is_cycle or user_m is not None
-                    or m_io in (62, 63, 64, 65, 66) or m_override in (50, 51, 52, 53)):
-                raise LineError("P word with no G2, G3, G4, G10, G64, canned cycle or M code to use it",
-                                (("L", "P", 1),))
-            if is_arc:
-                p_int = math.floor(vp + 0.5)
-                if abs(p_int - vp) > 0.001:
-                    raise LineError("P value not an integer with G2 or G3", (("L", "P", 1),))
-                if p_int < 1:
-                    raise LineError("P value should be 1 or greater with G2 or G3", (("L", "P", 1),))
-                if p_int > 1_000_000:
-                    raise LineError("P value (number of turns) out of range with G2 or G3", (("L", "P", 1),))
-                turns = int(p_int) - 1
-        if vq is not None and not (g_control == 640 or mtb in (730, 830) or user_m is not None
-                                   or m_io in (66, 67, 68) or mg.get(6) == 61):
-            raise LineError("Q word with no G64, G73 or G83 to use it", (("L", "Q", 1),))
-        vf = v.get("F")
-        if vf is not None and vf < 0.0:
-            raise LineError("Negative F word used", (("L", "F", 1),))
-        vs = v.get("S")
-        if vs is not None:
-            if vs < 0.0:
-                raise LineError("Negative spindle speed used", (("L", "S", 1),))
-            self.warn("S", "spindle speed")
-        vt = v.get("T")
-        if vt is not None:
-            if vt < 0:
-                raise LineError("Negative tool id used", (("L", "T", 1),))
-            self.warn("T", "tool selection")
-
-        # ---- execute, in rs274ngc's order
-        g_feed = groups.get(5)
+    def _execute_feed_tool_and_m_codes(self, block: Block) -> None:
+        """Feed mode, F, S, T, M62-M68, M6/M61, M3-M5, M70-M73, M7-M9, M48-M53, M100-M199."""
+        v, m = block.words, block.m
+        vf, vs, vt = v.get("F"), v.get("S"), v.get("T")
+        g_feed = block.g.get(5)
         if g_feed is not None:
             self.inverse_time = g_feed == 930
             self.per_rev = g_feed == 950
@@ -656,180 +532,176 @@ class Interpreter:
             self.speed = vs
         if self.per_rev:
             self.feed_rate = self.per_rev_feed * self.speed  # mm/min at the spindle's programmed speed
-            if self.per_rev_feed and not self.speed and (mtb in (10, 20, 30) or is_cycle):
-                raise LineError("Cannot feed with zero spindle speed in feed per rev mode", motion_keys)
+            if self.per_rev_feed and not self.speed and (block.motion in (10, 20, 30) or block.is_cycle):
+                raise LineError("Cannot feed with zero spindle speed in feed per rev mode", block.motion_keys)
         if vt is not None:
             self.selected_tool = vt
+        m_io = m.get(5)
         if m_io is not None:
             self.warn(f"M{m_io}", M_WARN[m_io])
             if m_io == 66:
                 self.params.values[5399] = 0.0
-        m_tool = mg.get(6)
+        m_tool = m.get(6)
         if m_tool is not None:
             self.warn(f"M{m_tool}", M_WARN[m_tool])
             if m_tool == 6:
                 if self.selected_tool >= 0:
                     self._load_tool(self.selected_tool)
             else:
+                vq = v.get("Q")
                 if vq is None:
                     raise LineError("Q word missing with M61 (the tool number)", (("M", 61),))
                 self._load_tool(_integer(vq, "Q", (("L", "Q", 1),)))
-        m_spindle = mg.get(7)
+        m_spindle = m.get(7)
         if m_spindle is not None:
             self.warn(f"M{m_spindle}", M_WARN[m_spindle])
-            if m_spindle == 3:
-                self.spindle = 1
-            elif m_spindle == 4:
-                self.spindle = -1
-            elif m_spindle == 5:
-                self.spindle = 0
-        m_modal = mg.get(10)
+            self.spindle = {3: 1, 4: -1, 5: 0}.get(m_spindle, self.spindle)
+        m_modal = m.get(10)
         if m_modal is not None:
-            if m_modal == 70:
-                self.saved_modal = self.modal_state()
-            elif m_modal == 71:
-                self.saved_modal = None
-            elif m_modal == 72:
-                if self.saved_modal is None:
-                    raise LineError("M72: no modal state saved (M70) to restore", (("M", 72),))
-                self.restore_modal(self.saved_modal)
-            else:
-                if not self.flow.frames:
-                    raise LineError("M73 is only valid inside a subroutine", (("M", 73),))
-                self.flow.frames[-1].modal = self.modal_state()
-        c = mg.get(8)
-        if c is not None:
-            self.warn(f"M{c}", M_WARN[c])
-        if m_override is not None:
-            self.warn(f"M{m_override}", M_WARN[m_override])
-        if user_m is not None:
-            self.warn(f"M{user_m}", "user-defined M code, an external program")
-        if g_mode0 == 40:
-            self.dwell(vp)
-        g_plane = groups.get(2)
+            self._modal_state_code(m_modal)
+        for group in (8, 9):  # coolant; overrides
+            c = m.get(group)
+            if c is not None:
+                self.warn(f"M{c}", M_WARN[c])
+        if block.user_m is not None:
+            self.warn(f"M{block.user_m}", "user-defined M code, an external program")
+
+    def _modal_state_code(self, code: int) -> None:
+        """M70 save, M71 invalidate, M72 restore the modal state; M73 restore it when the
+        subroutine returns."""
+        if code == 70:
+            self.saved_modal = self.modal_state()
+        elif code == 71:
+            self.saved_modal = None
+        elif code == 72:
+            if self.saved_modal is None:
+                raise LineError("M72: no modal state saved (M70) to restore", (("M", 72),))
+            self.restore_modal(self.saved_modal)
+        else:
+            if not self.flow.frames:
+                raise LineError("M73 is only valid inside a subroutine", (("M", 73),))
+            self.flow.frames[-1].modal = self.modal_state()
+
+    def _execute_modes(self, block: Block) -> None:
+        """G4, plane, units, tool length, coordinate system, distance modes, retract mode, then
+        G10/G28/G30/G52/G92."""
+        g, v, mode0 = block.g, block.words, block.mode0
+        if mode0 == 40:
+            self.dwell(v.get("P"))
+        g_plane = g.get(2)
         if g_plane is not None:
             self.normal = 2 if g_plane == 170 else 1 if g_plane == 180 else 0
-        g_units = groups.get(6)
+        g_units = g.get(6)
         if g_units is not None:
             self.inch = g_units == 200
             self.scale = MM_PER_INCH if self.inch else 1.0
-        if g_tlo is not None:
-            self._tool_length(g_tlo, v, vh)
-        g_coord = groups.get(12)
+        if block.tool_length is not None:
+            self._tool_length(block.tool_length, v, v.get("H"))
+        g_coord = g.get(12)
         if g_coord is not None:
             index = (g_coord - 530) // 10 if g_coord <= 590 else 6 + (g_coord - 590)
             self.select_origin(index)
-        g_dist = groups.get(3)
+        g_dist = g.get(3)
         if g_dist is not None:
             self.absolute = g_dist == 900
-        g_ijk = groups.get(4)
+        g_ijk = g.get(4)
         if g_ijk is not None:
             self.ijk_absolute = g_ijk == 901
-        g_retract = groups.get(10)
+        g_retract = g.get(10)
         if g_retract is not None:
             self.retract_r_plane = g_retract == 990
-        if g_mode0 is not None and g_mode0 not in (40, 530):
-            self._mode0(g_mode0, v, x, y, z, axis_flag)
+        if mode0 is not None and mode0 not in (40, 530):
+            self._mode0(mode0, v, block.x, block.y, block.z, block.axis_flag)
 
-        # ---- motion
-        if mtb == 0 or mtb == 10:
-            if mtb == 10:
-                if self.inverse_time:
-                    if vf is None:
-                        raise LineError("F word missing with inverse time G1 move", motion_keys)
-                    if vf == 0.0:
-                        raise LineError("Zero F word with inverse time G1 move", (("L", "F", 1),))
-                    self._inverse_f = vf
-                elif self.feed_rate == 0.0:
-                    if vf is not None:
-                        raise LineError("Cannot do G1 with zero feed rate (F0)", (("L", "F", 1),))
-                    raise LineError("Cannot do G1 with zero feed rate (no F word since the start or since the "
-                                    "last G94)", motion_keys)
-            self._end_cycle_series()
-            self.motion_mode = mtb
-            if polar:
-                x, y = self._polar(v.get("@"), v.get("^"))
-                if not self.absolute:  # _target adds increments: give it the one that lands there
-                    x, y = x - self.program_position(0), y - self.program_position(1)
-            if axis_flag:
-                if g_mode0 == 530:
-                    if not self.absolute:
-                        raise LineError("Cannot use G53 incremental", (("G", 530),))
-                    s = self.scale
-                    target = [self.pos[0] if x is None else x * s, self.pos[1] if y is None else y * s,
-                              self.pos[2] if z is None else z * s]
-                else:
-                    target = self._target(x, y, z)
-                if ew:
-                    etarget = self.extra_target(ew, g_mode0 == 530)
-                    self.name_extras(ew)
-                    before = self.pos
-                    self.emit(mtb, target)
-                    self._angular_feed(mtb, before, target, etarget)
-                    self.move_extras(etarget)
-                else:
-                    self.emit(mtb, target)
-        elif is_arc:
-            check_arc_words(ijk_flag, vr, self.normal, x, y, z, motion_keys)
-            if self.inverse_time:
-                if vf is None:
-                    raise LineError("F word missing with inverse time arc move", motion_keys)
-                if vf == 0.0:
-                    raise LineError("Zero F word with inverse time arc move", (("L", "F", 1),))
-            elif self.feed_rate == 0.0:
-                if vf is not None:
-                    raise LineError("Cannot make arc with zero feed rate (F0)", (("L", "F", 1),))
-                raise LineError("Cannot make arc with zero feed rate (no F word since the start or since the "
-                                "last G94)", motion_keys)
-            end = self._target(x, y, z)
-            if not all(-MAX_COORDINATE_MM <= c <= MAX_COORDINATE_MM for c in end):
-                out_of_range(end)
-            ijk = (vi, vj, vk) if ijk_flag else (None,) * 3
-            if self.rotation:
-                if self.normal != 2:
-                    raise LineError(f"{'G18 (XZ)' if self.normal == 1 else 'G19 (YZ)'} arcs in a coordinate "
-                                    "system rotated by G10 L2 R (an arc in a tilted plane) are not supported",
-                                    motion_keys)
-                # The arc in the system's own frame (program mm plus G92), then turned with it.
-                g = self.g92
-                frame_off = [g[0], g[1], self.off[2]]
-                fs = self._unrotated(self.pos) + [self.pos[2]]
-                fe = self._unrotated(end) + [end[2]]
-                fc = arc_center(mtb, self.normal, fs, fe, ijk, vr, self.ijk_absolute, self.scale, self.inch,
-                                frame_off, motion_keys)
-                center = self._rotated(fc[0], fc[1]) + [fc[2]]
-            else:
-                center = arc_center(mtb, self.normal, self.pos, end, ijk, vr, self.ijk_absolute, self.scale,
-                                    self.inch, self.off, motion_keys)
-            self.rec.extend((ARC_CW if mtb == 20 else ARC_CCW, end[0], end[1], end[2],
-                             math.nan if self.inverse_time else self.feed_rate / 60.0, self.line, self.normal))
-            self.arcs.extend((self.nblk, center[0], center[1], center[2], turns))
-            if self.inverse_time:
-                self.extras.extend((self.nblk, 1.0, 60.0 / vf))
-            self.nblk += 1
-            self.pos = end
-            if ew:
-                self.name_extras(ew)
-                self.move_extras(self.extra_target(ew))
-            self._end_cycle_series()
-            self.motion_mode = mtb
-        elif is_cycle:
-            if ew:
-                letter = next(iter(ew))
-                raise LineError(f"Cannot put {'an' if letter in 'AU' else 'a'} {letter} in canned cycle",
-                                (("L", letter, 1),))
-            run_cycle(self, mtb, v)
-        elif mtb == 800:
-            self._end_cycle_series()
-            self.motion_mode = 800
+    def _feed_word_for(self, what: str, block: Block) -> None:
+        """The checks of a feed move's F: given and non-zero in inverse time, else a feed rate
+        programmed since the start or the last G94 (``what``: "G1 move", "arc move"...)."""
+        vf = block.words.get("F")
+        if self.inverse_time:
+            if vf is None:
+                raise LineError(f"F word missing with inverse time {what}", block.motion_keys)
+            if vf == 0.0:
+                raise LineError(f"Zero F word with inverse time {what}", (("L", "F", 1),))
+        elif self.feed_rate == 0.0:
+            doing = "do G1" if what == "G1 move" else "make arc"
+            if vf is not None:
+                raise LineError(f"Cannot {doing} with zero feed rate (F0)", (("L", "F", 1),))
+            raise LineError(f"Cannot {doing} with zero feed rate (no F word since the start or since the "
+                            "last G94)", block.motion_keys)
 
-        if m_stop is not None:
-            if m_stop in (0, 1, 60):
-                if m_stop == 60:
-                    self.warn("M60", M_WARN[60])
-                self.stop()
-            else:
-                raise ProgramEnd
+    def _straight(self, block: Block) -> None:
+        """G0 or G1 (with G53 in machine coordinates, @ ^ in polar ones)."""
+        motion, x, y, z = block.motion, block.x, block.y, block.z
+        if motion == 10:
+            self._feed_word_for("G1 move", block)
+            if self.inverse_time:
+                self._inverse_f = block.words["F"]
+        self._end_cycle_series()
+        self.motion_mode = motion
+        if block.polar:
+            x, y = self._polar(block.words.get("@"), block.words.get("^"))
+            if not self.absolute:  # _target adds increments: give it the one that lands there
+                x, y = x - self.program_position(0), y - self.program_position(1)
+        if not block.axis_flag:
+            return
+        machine_coordinates = block.mode0 == 530
+        if machine_coordinates:
+            if not self.absolute:
+                raise LineError("Cannot use G53 incremental", (("G", 530),))
+            s = self.scale
+            target = [self.pos[0] if x is None else x * s, self.pos[1] if y is None else y * s,
+                      self.pos[2] if z is None else z * s]
+        else:
+            target = self._target(x, y, z)
+        ew = block.extra_words
+        if ew:
+            etarget = self.extra_target(ew, machine_coordinates)
+            self.name_extras(ew)
+            before = self.pos
+            self.emit(motion, target)
+            self._angular_feed(motion, before, target, etarget)
+            self.move_extras(etarget)
+        else:
+            self.emit(motion, target)
+
+    def _arc(self, block: Block) -> None:
+        """G2 or G3: a circle, helix or full turns in the active plane (in a G10 L2 R rotated
+        system, the XY plane only)."""
+        v, motion, keys = block.words, block.motion, block.motion_keys
+        vi, vj, vk, vr = v.get("I"), v.get("J"), v.get("K"), v.get("R")
+        check_arc_words(block.ijk_flag, vr, self.normal, block.x, block.y, block.z, keys)
+        self._feed_word_for("arc move", block)
+        end = self._target(block.x, block.y, block.z)
+        if not all(-MAX_COORDINATE_MM <= c <= MAX_COORDINATE_MM for c in end):
+            out_of_range(end)
+        ijk = (vi, vj, vk) if block.ijk_flag else (None,) * 3
+        if self.rotation:
+            if self.normal != 2:
+                raise LineError(f"{'G18 (XZ)' if self.normal == 1 else 'G19 (YZ)'} arcs in a coordinate "
+                                "system rotated by G10 L2 R (an arc in a tilted plane) are not supported", keys)
+            # The arc in the system's own frame (program mm plus G92), then turned with it.
+            g = self.g92
+            frame_off = [g[0], g[1], self.off[2]]
+            fs = self._unrotated(self.pos) + [self.pos[2]]
+            fe = self._unrotated(end) + [end[2]]
+            fc = arc_center(motion, self.normal, fs, fe, ijk, vr, self.ijk_absolute, self.scale, self.inch,
+                            frame_off, keys)
+            center = self._rotated(fc[0], fc[1]) + [fc[2]]
+        else:
+            center = arc_center(motion, self.normal, self.pos, end, ijk, vr, self.ijk_absolute, self.scale,
+                                self.inch, self.off, keys)
+        self.rec.extend((ARC_CW if motion == 20 else ARC_CCW, end[0], end[1], end[2],
+                         math.nan if self.inverse_time else self.feed_rate / 60.0, self.line, self.normal))
+        self.arcs.extend((self.nblk, center[0], center[1], center[2], block.turns))
+        if self.inverse_time:
+            self.extras.extend((self.nblk, 1.0, 60.0 / v["F"]))
+        self.nblk += 1
+        self.pos = end
+        if block.extra_words:
+            self.name_extras(block.extra_words)
+            self.move_extras(self.extra_target(block.extra_words))
+        self._end_cycle_series()
+        self.motion_mode = motion
 
     def _polar(self, radius, angle):
         """X, Y (program units) of ``@radius ^angle`` about the program origin (LinuxCNC
@@ -844,10 +716,10 @@ class Interpreter:
             t = t0 + math.radians(angle or 0.0)
         return r * math.cos(t), r * math.sin(t)
 
-    def _angular_feed(self, mtb: int, before, target, etarget) -> None:
+    def _angular_feed(self, motion: int, before, target, etarget) -> None:
         """LinuxCNC reads F as degrees per minute for a move of rotary axes alone (X Y Z U V W
         still): unscaled by G20. The block just emitted gets that feed (deg/s)."""
-        if mtb != 10 or self.inverse_time or self.feed_scale == 1.0:
+        if motion != 10 or self.inverse_time or self.feed_scale == 1.0:
             return
         if target != before or etarget[3:] != self.epos[3:] or etarget[:3] == self.epos[:3]:
             return
@@ -1073,21 +945,21 @@ def collect(words):
     """Exact-path words ``(LETTER, value, col)`` -> (values by letter, G codes, M codes, whether
     there are words of the extra axes A B C U V W)."""
     v = {}
-    gl = ml = None
+    g_codes = m_codes = None
     bad = False
     acc = 0.0
     for letter, value, _ in words:
         if letter == "G":
             c = gcode10(value)
-            if gl is None:
-                gl = [c]
+            if g_codes is None:
+                g_codes = [c]
             else:
-                gl.append(c)
+                g_codes.append(c)
         elif letter == "M":
-            if ml is None:
-                ml = [value]
+            if m_codes is None:
+                m_codes = [value]
             else:
-                ml.append(value)
+                m_codes.append(value)
         else:
             if letter in EXTRA_AXIS_WORDS:
                 bad = True
@@ -1099,7 +971,7 @@ def collect(words):
             acc += value * 0.0
     if acc != 0.0:
         raise LineError("Number out of range (overflows to infinity)", (("NONFINITE",),))
-    return v, gl, ml, bad
+    return v, g_codes, m_codes, bad
 
 
 _INT_LETTERS = "HDLT"
@@ -1110,7 +982,7 @@ def collect_plain(words):
     """Plain-path words ``(letter, text)`` -> as :func:`collect`; ValueError sends the line to the
     exact reader (text that is not a clean number, an N or O word)."""
     v = {}
-    gl = ml = None
+    g_codes = m_codes = None
     bad = False
     acc = 0.0
     g_cache, m_cache = G_CACHE, M_CACHE
@@ -1121,18 +993,18 @@ def collect_plain(words):
             c = g_cache.get(vs)
             if c is None:
                 c = gcode10(float(vs))
-            if gl is None:
-                gl = [c]
+            if g_codes is None:
+                g_codes = [c]
             else:
-                gl.append(c)
+                g_codes.append(c)
         elif up == "M":
             c = m_cache.get(vs)
             if c is None:
-                c = _integer(float(vs), "M", (("L", "M", (len(ml) if ml else 0) + 1),))
-            if ml is None:
-                ml = [c]
+                c = _integer(float(vs), "M", (("L", "M", (len(m_codes) if m_codes else 0) + 1),))
+            if m_codes is None:
+                m_codes = [c]
             else:
-                ml.append(c)
+                m_codes.append(c)
         elif up == "N":
             if not first:
                 raise LineError(MSG_N_WORD, (("L", "N", 1),))
@@ -1154,7 +1026,7 @@ def collect_plain(words):
         first = False
     if acc != 0.0:
         raise LineError("Number out of range (overflows to infinity)", (("NONFINITE",),))
-    return v, gl, ml, bad
+    return v, g_codes, m_codes, bad
 
 
 def out_of_range(target) -> None:

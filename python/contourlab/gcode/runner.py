@@ -80,14 +80,14 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
         try:
             for lineno in range(start, n):
                 s = lines[lineno]
-                fm = fast_line(s)
-                if fm is not None and not inverse_time:
+                fast_match = fast_line(s)
+                if fast_match is not None and not inverse_time:
                     # The optimistic path: anything that would need a check to fail, or a mode
                     # this path does not model, falls through to the general path below, which
                     # redoes the line from scratch (nothing has been changed yet).
-                    gs, xs, ys, zs, fs = fm.groups()
+                    gs, xs, ys, zs, fs = fast_match.groups()
                     try:
-                        fr = feed_rate if fs is None else float(fs) * scale
+                        line_feed = feed_rate if fs is None else float(fs) * scale
                         if absolute:
                             nx = cx if xs is None else float(xs) * scale + ox
                             ny = cy if ys is None else float(ys) * scale + oy
@@ -97,25 +97,25 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                             ny = cy if ys is None else cy + float(ys) * scale
                             nz = cz if zs is None else cz + float(zs) * scale
                     except ValueError:
-                        fr = -1.0  # not a plain number: the general path reports or reads it
+                        line_feed = -1.0  # not a plain number: the general path reports or reads it
                     if gs is not None:
-                        mtb = 0 if gs == "0" else 10
+                        motion = 0 if gs == "0" else 10
                     elif xs is None and ys is None and zs is None:
-                        mtb = -1
+                        motion = -1
                     else:
-                        mtb = motion_mode
-                    if (0.0 <= fr < inf and (mtb == 0 or (mtb == 10 and fr != 0.0) or mtb == -1)
+                        motion = motion_mode
+                    if (0.0 <= line_feed < inf and (motion == 0 or (motion == 10 and line_feed != 0.0) or motion == -1)
                             and -big <= nx <= big and -big <= ny <= big and -big <= nz <= big
                             and motion_mode < 700):
-                        feed_rate = fr
-                        if mtb != -1:
-                            motion_mode = mtb
+                        feed_rate = line_feed
+                        if motion != -1:
+                            motion_mode = motion
                             if xs is not None or ys is not None or zs is not None:
                                 cx, cy, cz = nx, ny, nz
-                                if mtb == 0:
+                                if motion == 0:
                                     rec.extend((RAPID, cx, cy, cz, nan, lineno, normal))
                                 else:
-                                    rec.extend((LINE, cx, cy, cz, fr / 60.0, lineno, normal))
+                                    rec.extend((LINE, cx, cy, cz, line_feed / 60.0, lineno, normal))
                                 nblk += 1
                         continue
                 s = s.rstrip(TRAILING_SPACE)
@@ -143,13 +143,13 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                     words = findall(plain)
                     if words:
                         try:
-                            v, gl, ml, extra = collect_plain(words)
+                            v, g_codes, m_codes, extra = collect_plain(words)
                         except ValueError:
                             result = ip.run_exact(s, lineno)
                         else:
                             ip.line = lineno
                             ip.last_words = None
-                            ip.execute(v, gl, ml, extra)
+                            ip.execute(v, g_codes, m_codes, extra)
                 else:
                     result = ip.run_exact(s, lineno)
                 cx, cy, cz = ip.pos
