@@ -583,27 +583,9 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
     del ramp_len
     run_duration = ts * coast0 + t_up + t_cruise + t_down + ts * coast1
 
-    # Timeline: runs and dwells in program order (a dwell always separates runs).
-    dwell_idx = np.flatnonzero(motion == DWELL).astype(np.int32)
-    if dwell_idx.size:
-        unit_key = np.concatenate([idx[first], dwell_idx])
-        order = np.argsort(unit_key, kind="stable")
-        del unit_key
-        unit_run = np.concatenate([np.arange(nr, dtype=np.int32), np.full(dwell_idx.size, -1, np.int32)])[order]
-        unit_block = np.concatenate([np.full(nr, -1, np.int32), dwell_idx])[order]
-        unit_duration = np.concatenate([run_duration, np.maximum(program.dwell[dwell_idx], 0.0)])[order]
-    else:
-        unit_run = np.arange(nr, dtype=np.int32)
-        unit_block = np.full(nr, -1, dtype=np.int32)
-        unit_duration = run_duration
-    unit_end = np.cumsum(unit_duration)
-    del unit_duration, run_duration
-    unit_start = np.zeros_like(unit_end)
-    unit_start[1:] = unit_end[:-1]
-    run_start = np.empty(nr)
-    is_run = unit_run >= 0
-    run_start[unit_run[is_run]] = unit_start[is_run]
-    total = float(unit_end[-1]) if unit_end.size else 0.0
+    units, run_start = _timeline(program, idx[first], run_duration)
+    del run_duration
+    total = float(units.end[-1]) if units.end.size else 0.0
 
     runs = _Runs(
         first=first.astype(np.int32), count=count.astype(np.int32), v0=v0, vp=vp, v1=v1,
@@ -611,7 +593,6 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         coast0=coast0, coast1=coast1, ts=ts,
         block_index=idx, cumulative=cumulative, block_offset=block_offset, anchor=anchor,
     )
-    units = _Units(start=unit_start, end=unit_end, run=unit_run, block=unit_block)
     # Samples k = 0..K with K Ts >= total: the last sample is at (or just past) the final
     # position; the 1e-9 keeps a total that is a whole number of periods from gaining a sample.
     if n == 0:
@@ -625,6 +606,34 @@ def plan(program: Program, machine: Machine) -> PlannedPath:
         n_steps=n_steps, warnings=warnings, duration_s=total, length=length, n_runs=nr,
         _moving=idx, _cap=cap, _accel=accel, _jerk=jerk, _runs=runs, _units=units,
     )
+
+
+def _timeline(program: Program, run_first_block: np.ndarray, run_duration: np.ndarray) -> tuple[_Units, np.ndarray]:
+    """Runs and dwells in program order (a dwell always separates runs), laid end to end.
+
+    ``run_first_block`` is each run's first block index in the program, ``run_duration`` its
+    duration (s). Returns the units (start and end times in s, the run or dwell block of each)
+    and each run's start time (s).
+    """
+    nr = run_first_block.shape[0]
+    dwell_idx = np.flatnonzero(program.motion == DWELL).astype(np.int32)
+    if dwell_idx.size:
+        order = np.argsort(np.concatenate([run_first_block, dwell_idx]), kind="stable")
+        unit_run = np.concatenate([np.arange(nr, dtype=np.int32), np.full(dwell_idx.size, -1, np.int32)])[order]
+        unit_block = np.concatenate([np.full(nr, -1, np.int32), dwell_idx])[order]
+        unit_duration = np.concatenate([run_duration, np.maximum(program.dwell[dwell_idx], 0.0)])[order]
+    else:
+        unit_run = np.arange(nr, dtype=np.int32)
+        unit_block = np.full(nr, -1, dtype=np.int32)
+        unit_duration = run_duration
+    unit_end = np.cumsum(unit_duration)
+    del unit_duration
+    unit_start = np.zeros_like(unit_end)
+    unit_start[1:] = unit_end[:-1]
+    run_start = np.empty(nr)
+    is_run = unit_run >= 0
+    run_start[unit_run[is_run]] = unit_start[is_run]
+    return _Units(start=unit_start, end=unit_end, run=unit_run, block=unit_block), run_start
 
 
 def _run_boundaries(limit: np.ndarray, v_trap: np.ndarray, cap: np.ndarray) -> np.ndarray:
