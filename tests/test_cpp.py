@@ -49,5 +49,8 @@ def test_cpp_unit_tests_pass_under_ctest():
 @pytest.mark.skipif(not os.environ.get("CONTOURLAB_SANITIZE"), reason="set CONTOURLAB_SANITIZE=1 (as .ci/run does)")
 def test_cpp_unit_tests_clean_under_sanitizers():
     build_dir = ROOT / "build" / "pytest-ctest-sanitize"
-    configure_and_build(build_dir, "-DCMAKE_BUILD_TYPE=Debug", "-DCONTOURLAB_SANITIZE=ON")
+    # Debug keeps the assertions (no NDEBUG); -O1, as the sanitizers' authors advise, instead of
+    # -O0 runs the tests in ~25 s instead of over 6 min with every report just as exact.
+    configure_and_build(build_dir, "-DCMAKE_BUILD_TYPE=Debug", "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g",
+                        "-DCONTOURLAB_SANITIZE=ON")
     run_ctest(build_dir)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import contourlab
 from contourlab.cli import main
 from contourlab.errors import OutputError
 from contourlab.output import check_outputs, figure_format, write_atomic, write_json, write_npz
@@ -143,8 +144,16 @@ def test_a_fifo_receives_the_json(capsys, program, tmp_path):
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
 
 
+
+def _imported_package_path() -> str:
+    """PYTHONPATH for a child ``python -m contourlab``: the contourlab this process imported first
+    (an installed wheel in CI, the source tree in a development build), never the bare source
+    tree, which has no compiled core unless it was built in place."""
+    return os.pathsep.join([str(Path(contourlab.__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])
+
+
 def test_dev_stdout_gets_the_json_after_the_report():
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=_imported_package_path())
     proc = subprocess.run([sys.executable, "-m", "contourlab", "check", str(ROOT / "gcode" / "paper" / "line.nc"),
                            "--json", "/dev/stdout"], capture_output=True, text=True, env=env, timeout=HANG_GUARD_S)
     assert proc.returncode == 0, proc.stderr
@@ -248,8 +257,7 @@ def test_terminating_signals_leave_a_verifying_rrd_and_no_half_outputs(tmp_path,
     prog = tmp_path / "long.nc"
     prog.write_text(LONG_PROGRAM)
     rrd = tmp_path / "l.rrd"
-    env = dict(os.environ, PYTHONUNBUFFERED="1",
-               PYTHONPATH=os.pathsep.join([str(ROOT / "python"), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONPATH=_imported_package_path())
     proc = subprocess.Popen([sys.executable, "-m", "contourlab", "run", str(prog), "--controller", "p",
                              "--rrd", str(rrd), "--json", "m.json", "--npz", "m.npz"],
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
