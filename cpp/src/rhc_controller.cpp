@@ -4,6 +4,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 #include "contourlab/axis_model.hpp"
@@ -16,6 +17,69 @@ namespace contourlab {
 
 namespace {
 bool finite_nonnegative(double v) { return std::isfinite(v) && v >= 0; }
+
+// The per-stage passes below run every control step over N + 1 stages. They are written for
+// an axis count known at compile time (Q = 1..3, Q = 0 for the rest, read at run time): with
+// q fixed the loops over the axes unroll, which halves a step's cost on a line.
+
+// A stage's q entries, of a size fixed at compile time for Q > 0.
+template <int Q>
+using StageVector = Eigen::Matrix<double, (Q > 0 ? Q : Eigen::Dynamic), 1, 0, (Q > 0 ? Q : kMaxAxes), 1>;
+
+// Rc(i) = R(i) and the unit commanded velocity t(i) for the reference estimator; where the
+// reference stands the last direction of motion (hold, q entries, updated) is kept.
+template <int Q>
+void reference_stage_points(int q_run, int stages, const double* reference, const double* tangent, double* hold,
+                            double* held_at_0, double* rc, double* t, double* lag) {
+    const int q = Q > 0 ? Q : q_run;
+    Eigen::Map<StageVector<Q>> held(hold, q);
+    StageVector<Q> direction(q);
+    for (int i = 0; i < stages; ++i) {
+        direction = Eigen::Map<const StageVector<Q>>(tangent + i * q, q);
+        normalise_tangent(direction);
+        if (direction.squaredNorm() > 0) held = direction;
+        Eigen::Map<StageVector<Q>>(t + i * q, q) = held;
+        if (i == 0) Eigen::Map<StageVector<Q>>(held_at_0, q) = held;
+        Eigen::Map<StageVector<Q>>(rc + i * q, q) = Eigen::Map<const StageVector<Q>>(reference + i * q, q);
+        lag[i] = 0.0;
+    }
+}
+
+// tau(i) (rhc_cost.hpp), base(i) = Kp R(i) + f(i) and, with integral action, d(i) = M Rc(i).
+template <int Q>
+void fill_stage_data(int q_run, int horizon, const RhcCost& cost, const double* rc, const double* t, const double* lag,
+                     const double* reference, const double* kp, const double* feedforward_gain, bool integral,
+                     double* target, double* base, double* offset) {
+    const int q = Q > 0 ? Q : q_run;
+    using Vector = StageVector<Q>;
+    const RhcCost::PositionWeight running = cost.stage(false), terminal = cost.stage(true);
+    for (int i = 0; i <= horizon; ++i) {
+        const Eigen::Map<const Vector> ti(t + i * q, q), ri(rc + i * q, q);
+        Eigen::Map<Vector> tau(target + i * q, q);
+        weighted_target(i == horizon ? terminal : running, ti, ri, lag[i], tau);
+        if (integral) {
+            Eigen::Map<Vector> d(offset + i * q, q);
+            d = ri - ti * ti.dot(ri);
+        }
+        if (i < horizon) {
+            // base(i): the command the base loop would give if the axes were exactly on the
+            // reference, so that w(i) = B base(i).
+            const double* r = reference + i * q;
+            for (int a = 0; a < q; ++a) base[i * q + a] = kp[a] * r[a] + feedforward_gain[a] * (r[q + a] - r[a]);
+        }
+    }
+}
+
+// Calls f(std::integral_constant<int, Q>) with Q = q for q = 1..3, else Q = 0.
+template <class F>
+void for_axis_count(int q, F&& f) {
+    switch (q) {
+        case 1: f(std::integral_constant<int, 1>{}); break;
+        case 2: f(std::integral_constant<int, 2>{}); break;
+        case 3: f(std::integral_constant<int, 3>{}); break;
+        default: f(std::integral_constant<int, 0>{}); break;
+    }
+}
 }  // namespace
 
 void RhcSettings::validate() const {
@@ -159,21 +223,11 @@ void RhcController::stage_points(const ControlContext& ctx) {
         // Rc(i) = R(i), t(i) the unit commanded velocity; where the reference stands (a
         // dwell, the end of a move) the last direction of motion is held, so that the
         // whole following error does not suddenly count as contour error and kick the axes.
-        AxisVector hold = held_tangent_;
-        for (int i = 0; i < stages; ++i) {
-            tangent_ = Eigen::Map<const AxisVector>(ctx.tangent + i * q, q);
-            normalise_tangent(tangent_);
-            if (tangent_.squaredNorm() > 0)
-                hold = tangent_;
-            else
-                tangent_ = hold;
-            if (i == 0) held_tangent_ = hold;  // for the next step's window
-            for (int a = 0; a < q; ++a) {
-                rc_[static_cast<std::size_t>(i * q + a)] = ctx.reference[i * q + a];
-                t_[static_cast<std::size_t>(i * q + a)] = tangent_[a];
-            }
-            lag_[static_cast<std::size_t>(i)] = 0.0;
-        }
+        tangent_ = held_tangent_;
+        for_axis_count(q, [&](auto axes) {
+            reference_stage_points<decltype(axes)::value>(q, stages, ctx.reference, ctx.tangent, tangent_.data(),
+                                                          held_tangent_.data(), rc_.data(), t_.data(), lag_.data());
+        });
         return;
     }
     const Path& path = *ctx.path;
@@ -189,26 +243,12 @@ void RhcController::stage_points(const ControlContext& ctx) {
 }
 
 void RhcController::stage_data(const ControlContext& ctx) {
-    const int q = n_axes_;
-    const int N = settings_.horizon;
-    const bool integral = n_states_ > n_plant_states_;
-    for (int i = 0; i <= N; ++i) {
-        const std::size_t row = static_cast<std::size_t>(i * q);
-        const Eigen::Map<const AxisVector> t(t_.data() + row, q), rc(rc_.data() + row, q);
-        Eigen::Map<AxisVector> tau(target_.data() + row, q);
-        weighted_target(cost_.stage(i == N), t, rc, lag_[static_cast<std::size_t>(i)], tau);
-        if (integral) {
-            Eigen::Map<AxisVector> d(offset_.data() + row, q);
-            d = rc - t * t.dot(rc);
-        }
-        if (i < N) {
-            // base(i) = Kp R(i) + f(i): the command the base loop would give if the axes were
-            // exactly on the reference, so that w(i) = B base(i).
-            const double* r = ctx.reference + row;
-            for (int a = 0; a < q; ++a)
-                base_[row + static_cast<std::size_t>(a)] = kp_[a] * r[a] + feedforward_gain_[a] * (r[q + a] - r[a]);
-        }
-    }
+    for_axis_count(n_axes_, [&](auto axes) {
+        fill_stage_data<decltype(axes)::value>(n_axes_, settings_.horizon, cost_, rc_.data(), t_.data(), lag_.data(),
+                                               ctx.reference, kp_.data(), feedforward_gain_.data(),
+                                               n_states_ > n_plant_states_, target_.data(), base_.data(),
+                                               offset_.data());
+    });
 }
 
 void RhcController::compute(const ControlContext& ctx, AxisVector& u) {

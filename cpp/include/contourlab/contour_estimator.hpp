@@ -34,8 +34,10 @@ inline constexpr double kTangentEpsilon = 1e-12;
 
 /// Scale t to unit length in place; a (near-)zero t becomes exactly zero, so that the
 /// projector I - t t^T turns into I (the machine stands: all of the error counts).
-/// Inline: the controllers call it for every stage of every step.
-inline void normalise_tangent(AxisVector& t) {
+/// Inline and for any Eigen vector (an AxisVector, or one of a size known at compile time):
+/// the controllers call it for every stage of every step.
+template <class Vector>
+inline void normalise_tangent(Vector& t) {
     double squared = 0;
     for (Eigen::Index i = 0; i < t.size(); ++i) squared += t[i] * t[i];
     const double norm = std::sqrt(squared);
