@@ -588,3 +588,51 @@ def test_fast_and_general_paths_agree_on_the_test_programs():
         _assert_same(fast, parse_gcode(_commented(text)))
         if "/" not in text:  # the program's own block-deleted lines would run
             _assert_same(fast, parse_gcode(_slashed(text), block_delete=False))
+
+
+def _arc_program(n: int) -> str:
+    """n plain CAM arcs (quarter circles of radius 2 by centre offsets) after a header."""
+    lines = ["G21 G90 G17", "G0 X0 Y0", "G1 X2 F600"]
+    x, y = 2.0, 0.0
+    for k in range(n):
+        # quarter turns about the origin: from (r, 0) to (0, r) to (-r, 0) ...
+        ex, ey = -y, x
+        lines.append(f"{'G3 ' if k % 3 == 0 else ''}X{ex:.4f} Y{ey:.4f} I{-x:.4f} J{-y:.4f}"
+                     + (" F900" if k % 5 == 0 else ""))
+        x, y = ex, ey
+    return "\n".join(lines) + "\nM2\n"
+
+
+def test_plain_arcs_take_the_fast_path_and_give_the_exact_readers_program(monkeypatch):
+    from contourlab.gcode.interpreter import Interpreter
+
+    text = _arc_program(200)
+    calls = []
+    original = Interpreter.execute
+    monkeypatch.setattr(Interpreter, "execute", lambda self, *a: (calls.append(self.line), original(self, *a))[1])
+    fast = parse_gcode(text)
+    assert len(calls) <= 3, calls  # the header and M2; no arc line reached the general path
+    monkeypatch.undo()
+    # "/" with block delete off sends every line through the exact reader
+    exact = parse_gcode("\n".join("/" + s for s in text.splitlines()), block_delete=False)
+    for name in ("motion", "start", "end", "center", "normal_axis", "turns", "feed", "line"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(exact, name), err_msg=name)
+    assert (fast.motion == ARC_CCW).sum() == 200
+    np.testing.assert_allclose(np.hypot(fast.center[:, 0], fast.center[:, 1])[fast.motion == ARC_CCW], 0.0,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("line, message", [
+    ("G3 X2 Y0 I0 J0", "Zero-radius arc"),
+    ("G3 X0 Y5 I-2 J0", "Radius to end of arc differs from radius to start"),
+    ("G3 X0 Y2 I-2 J0 F0", "Cannot make arc with zero feed rate (F0)"),
+])
+def test_a_bad_plain_arc_is_reported_as_by_the_general_path(line, message):
+    text = f"G21 G90 G17\nG1 X2 Y0 F100\n{line}\nM2\n"
+    with pytest.raises(GCodeError) as fast:
+        parse_gcode(text)
+    with pytest.raises(GCodeError) as exact:
+        parse_gcode("\n".join("/" + s for s in text.splitlines()), block_delete=False)
+    assert message in fast.value.message and fast.value.line == exact.value.line == 3
+    assert fast.value.message == exact.value.message
+    assert fast.value.column + 1 == exact.value.column  # the same word, one "/" later

@@ -69,21 +69,25 @@ def arc_center(motion, normal, start, end, ijk, r, ijk_absolute, scale, inch, of
             c1, c2 = s1 + o1 * scale, s2 + o2 * scale
         r1 = math.hypot(c1 - s1, c2 - s2)
         r2 = math.hypot(c1 - e1, c2 - e2)
-        n1, n2 = AXIS[a1], AXIS[a2]
-        f1, f2 = offset[a1], offset[a2]
-        where = (f"start=({n1}{_fmt((s1 - f1) / scale)},{n2}{_fmt((s2 - f2) / scale)}) "
-                 f"center=({n1}{_fmt((c1 - f1) / scale)},{n2}{_fmt((c2 - f2) / scale)}) "
-                 f"end=({n1}{_fmt((e1 - f1) / scale)},{n2}{_fmt((e2 - f2) / scale)}) "
-                 f"r1={_fmt(r1 / scale)} r2={_fmt(r2 / scale)}")
+
+        def where() -> str:
+            # Built only for a message: formatting it for every arc costs the plain-CAM path.
+            n1, n2 = AXIS[a1], AXIS[a2]
+            f1, f2 = offset[a1], offset[a2]
+            return (f"start=({n1}{_fmt((s1 - f1) / scale)},{n2}{_fmt((s2 - f2) / scale)}) "
+                    f"center=({n1}{_fmt((c1 - f1) / scale)},{n2}{_fmt((c2 - f2) / scale)}) "
+                    f"end=({n1}{_fmt((e1 - f1) / scale)},{n2}{_fmt((e2 - f2) / scale)}) "
+                    f"r1={_fmt(r1 / scale)} r2={_fmt(r2 / scale)}")
+
         if r1 < RADIUS_TOLERANCE_MM or r2 < RADIUS_TOLERANCE_MM:
             if min(r1, r2) == 0.0:
-                raise LineError(f"Zero-radius arc: {where}", keys)
-            raise LineError(f"Arc radius below the smallest arc radius, {_smallest(scale, inch)}: {where}", keys)
+                raise LineError(f"Zero-radius arc: {where()}", keys)
+            raise LineError(f"Arc radius below the smallest arc radius, {_smallest(scale, inch)}: {where()}", keys)
         tol = (CENTER_ARC_TOLERANCE_INCH if inch else CENTER_ARC_TOLERANCE_MM) * scale
         abs_err = abs(r1 - r2)
         rel_err = abs_err / max(r1, r2)
         if abs_err > 100.0 * tol or (rel_err > SPIRAL_RELATIVE_TOLERANCE and abs_err > tol):
-            raise LineError(f"Radius to end of arc differs from radius to start: {where} "
+            raise LineError(f"Radius to end of arc differs from radius to start: {where()} "
                             f"abs_err={abs_err / scale:.4g} rel_err={rel_err * 100:.4f}%", keys)
     else:
         if e1 == s1 and e2 == s2:

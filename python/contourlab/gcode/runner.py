@@ -1,7 +1,8 @@
 """The line loop: the plain-CAM fast path, the plain-words path and the exact path, and jumps.
 
-Performance: the commonest CAM line (``[N..] [G0|G1] [X..] [Y..] [Z..] [F..]``, plain numbers) is
-matched by one compiled regex and executed right here, on local copies of the few state
+Performance: the commonest CAM lines (``[N..] [G0|G1] [X..] [Y..] [Z..] [F..]`` and XY arcs
+``[N..] [G2|G3] [X..] [Y..] [Z..] [I..] [J..] [F..]``, plain numbers) are matched by compiled
+regexes and executed right here, on local copies of the few state
 variables it touches (position, feed, motion mode, and the per-axis offset sum), whenever
 nothing about it is unusual; otherwise the line takes the general path, which redoes it from
 scratch with the interpreter's full state (the locals are written back first and read again
@@ -15,7 +16,8 @@ from __future__ import annotations
 import math
 import re
 
-from ..program import LINE, RAPID
+from ..program import ARC_CCW, ARC_CW, LINE, RAPID
+from .arcs import arc_center
 from .codes import MAX_COORDINATE_MM
 from .interpreter import ProgramEnd, collect_plain, gcode10
 from .owords import Source
@@ -29,6 +31,12 @@ _FAST_LINE = re.compile(
     r"[ \t]*+(?:[Nn][0-9]++[ \t]*+)?+(?:[Gg]0?([01])[ \t]*+)?+(?:[Xx][ \t]*+([-+.0-9]++)[ \t]*+)?+"
     r"(?:[Yy][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Zz][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Ff][ \t]*+([-+.0-9]++)[ \t]*+)?+"
     r"\r?+")
+# The commonest CAM arc: ``[N..] [G2|G3] [X..] [Y..] [Z..] [I..] [J..] [F..]`` (XY plane, centre
+# offsets): the same optimistic treatment as a straight line.
+_FAST_ARC = re.compile(
+    r"[ \t]*+(?:[Nn][0-9]++[ \t]*+)?+(?:[Gg]0?([23])[ \t]*+)?+(?:[Xx][ \t]*+([-+.0-9]++)[ \t]*+)?+"
+    r"(?:[Yy][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Zz][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Ii][ \t]*+([-+.0-9]++)[ \t]*+)?+"
+    r"(?:[Jj][ \t]*+([-+.0-9]++)[ \t]*+)?+(?:[Ff][ \t]*+([-+.0-9]++)[ \t]*+)?+\r?+")
 _MESSAGE_COMMENT = re.compile(r"\([ \t]*(?:msg|print|debug|log)", re.IGNORECASE)
 TRAILING_SPACE = " \t\r\n\v\f"  # C isspace, what LinuxCNC strips from a line's end
 
@@ -62,7 +70,8 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
     strip_comments = SIMPLE_COMMENT.sub
     findall = PLAIN_WORD.findall
     message_comment = _MESSAGE_COMMENT.search
-    rec = ip.rec
+    fast_arc = _FAST_ARC.fullmatch
+    rec, arcs = ip.rec, ip.arcs
     while True:
         lines = source.lines
         n = len(lines)
@@ -117,6 +126,16 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
                                 else:
                                     rec.extend((LINE, cx, cy, cz, line_feed / 60.0, lineno, normal))
                                 nblk += 1
+                        continue
+                elif not inverse_time and normal == 2 and motion_mode < 700:
+                    arc = _plain_arc(fast_arc(s), ip, cx, cy, cz, ox, oy, oz, feed_rate, motion_mode, scale,
+                                     absolute)
+                    if arc is not None:
+                        motion_mode, feed_rate, cx, cy, cz, center = arc
+                        rec.extend((ARC_CW if motion_mode == 20 else ARC_CCW, cx, cy, cz, feed_rate / 60.0, lineno,
+                                    normal))
+                        arcs.extend((nblk, center[0], center[1], center[2], 0))
+                        nblk += 1
                         continue
                 s = s.rstrip(TRAILING_SPACE)
                 if not s:
@@ -186,6 +205,39 @@ def run(ip, main: Source, first: int, percent: bool) -> None:
             raise LinePlace(exc, source, lineno, s) from None
         source, start = jump
         ip.set_source(source, ip.nblk)
+
+
+def _plain_arc(match, ip, cx, cy, cz, ox, oy, oz, feed_rate, motion_mode, scale, absolute):
+    """A plain G2/G3 XY arc by centre offsets, if nothing about it is unusual: (motion mode, feed
+    rate, end x y z, centre), or None for the general path (which then reads the line again and
+    reports whatever is wrong with it; nothing has been changed here)."""
+    if match is None or ip.ijk_absolute:
+        return None
+    gs, xs, ys, zs, is_, js, fs = match.groups()
+    motion = motion_mode if gs is None else (20 if gs == "2" else 30)
+    if (motion != 20 and motion != 30) or (is_ is None and js is None) or (xs is None and ys is None and zs is None):
+        return None
+    try:
+        line_feed = feed_rate if fs is None else float(fs) * scale
+        if absolute:
+            end = (cx if xs is None else float(xs) * scale + ox, cy if ys is None else float(ys) * scale + oy,
+                   cz if zs is None else float(zs) * scale + oz)
+        else:
+            end = (cx if xs is None else cx + float(xs) * scale, cy if ys is None else cy + float(ys) * scale,
+                   cz if zs is None else cz + float(zs) * scale)
+        ijk = (0.0 if is_ is None else float(is_), 0.0 if js is None else float(js), None)
+    except ValueError:
+        return None
+    big = MAX_COORDINATE_MM
+    if not (0.0 < line_feed < math.inf and all(-big <= c <= big for c in end)
+            and all(math.isfinite(c) for c in ijk[:2])):
+        return None
+    try:
+        center = arc_center(motion, 2, (cx, cy, cz), end, ijk, None, False, scale, ip.inch, (ox, oy, oz), ())
+    except LineError:
+        return None
+    ip.cycle_il_flag = False  # as _arc: a motion that is not a cycle ends a cycle series
+    return motion, line_feed, end[0], end[1], end[2], center
 
 
 def column_of(keys, words, s: str, block_delete: bool) -> int:
