@@ -181,9 +181,12 @@ def test_the_paper_circle_opens_in_the_readable_layout(circle_recording):
             assert view["props"].get("PlotLegend:visible", [True]) == [True]  # two per row: a legend fits
     assert feed["name"].startswith("feed (mm/s)")
     assert feed["contents"] == ["+ /program/feed"] + [f"+ /{c}/feed" for c in names]
-    # Every plot shares the time axis: zooming one zooms all.
+    # Every plot opens on the whole recording: its own time axis (1, Independent; the global
+    # one, 2, follows a window around the time cursor, empty at the end of a long run) with
+    # both ends infinite (read back as None; a cursor-relative end reads as a number).
     for view in views(right):
-        assert view["props"]["TimeAxis:link"] == [2]
+        assert view["props"]["TimeAxis:link"] == [1]
+        assert view["props"]["TimeAxis:view_range"] == [{"start": None, "end": None}]
 
 
 def test_a_three_axis_part_gets_a_3d_view_framed_on_it(tmp_path):

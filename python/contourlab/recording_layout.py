@@ -182,6 +182,7 @@ def part_view_eye(lo: np.ndarray, hi: np.ndarray):
 
 def blueprint(scene: Scene):
     """The viewer layout of a recording (see the module's description)."""
+    import rerun as rr
     import rerun.blueprint as rrb
     from rerun.blueprint.components import LinkAxis
 
@@ -234,11 +235,15 @@ def blueprint(scene: Scene):
     else:
         left = texts
 
-    linked = rrb.TimeAxis(link=LinkAxis.LinkToGlobal)
+    # Each plot spans the whole recording. Linked to the viewer's global time range instead,
+    # a run longer than about a minute opened on a window around the time cursor, which is
+    # empty when the cursor is at (or past) the end.
+    whole_run = rr.encodings.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+    time_axis = rrb.TimeAxis(link=LinkAxis.Independent, view_range=whole_run)
     per_run = [f"+ {contour_error_log10(c)}" for c in names] or ["- /**"]
     contour = rrb.TimeSeriesView(
         name="contour error, log10 mm  (0 = 1 mm, -3 = 1 µm, -6 = 1 nm or less)", origin="/", contents=per_run,
-        axis_x=linked, plot_legend=rrb.PlotLegend(corner="LeftBottom"),
+        axis_x=time_axis, plot_legend=rrb.PlotLegend(corner="LeftBottom"),
     )
 
     # At 1280 x 800 a per-axis plot, two side by side, holds a legend of four runs; three side
@@ -250,7 +255,7 @@ def blueprint(scene: Scene):
         return rrb.Horizontal(*[
             rrb.TimeSeriesView(name=f"{title if len(axes) <= 2 else short} {a} ({unit})", origin="/",
                                contents=[f"+ {entity(c, a)}" for c in names] or ["- /**"],
-                               axis_x=linked, plot_legend=legend)
+                               axis_x=time_axis, plot_legend=legend)
             for a in axes
         ])
 
@@ -258,7 +263,7 @@ def blueprint(scene: Scene):
     # those of every other plot, the planned feed is grey.
     speeds = rrb.TimeSeriesView(name="feed (mm/s): planned in grey, actual per run", origin="/",
                                 contents=[f"+ {PROGRAM_FEED}"] + [f"+ {feed(c)}" for c in names],
-                                axis_x=linked, plot_legend=rrb.PlotLegend(visible=False))
+                                axis_x=time_axis, plot_legend=rrb.PlotLegend(visible=False))
     right = rrb.Vertical(contour, per_axis("tracking error", "tracking", "mm", tracking_error),
                          per_axis("velocity command", "command", "V", command), speeds, row_shares=[3, 2, 2, 1.6])
     return rrb.Blueprint(
