@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 
 import pytest
 
@@ -30,6 +31,14 @@ def folder(tmp_path):
 def test_directories_expand_to_their_programs(folder):
     found = expand_programs([str(folder)])
     assert [p.rsplit("/", 1)[1] for p in found] == ["arc.nc", "bad.ngc", "square.ngc"]
+    # sub-directories too (LinuxCNC's nc_files keep programs in folders), never through a
+    # link back up the tree
+    (folder / "arc-feed" / "deep").mkdir(parents=True)
+    (folder / "arc-feed" / "deep" / "helix.NGC").write_text(PROGRAMS["arc.nc"])
+    (folder / "arc-feed" / "loop").symlink_to(folder, target_is_directory=True)
+    found = expand_programs([str(folder)])
+    assert [os.path.relpath(p, folder) for p in found] == [
+        "arc-feed/deep/helix.NGC", "arc.nc", "bad.ngc", "square.ngc"]
     with pytest.raises(FileNotFoundError):
         expand_programs([str(folder / "missing.ngc")])
 

@@ -80,13 +80,19 @@ class SurveyResult:
 
 
 def expand_programs(paths: Iterable[str]) -> list[str]:
-    """Program files from files and directories (a directory's files with a G-code ending,
-    sorted; not recursive). Raises FileNotFoundError naming a path that does not exist."""
+    """Program files from files and directories: a directory gives every file with a G-code
+    ending in it and in its sub-directories (sorted by path; links to directories are not
+    followed, so a loop cannot make it endless). Raises FileNotFoundError naming a path that
+    does not exist."""
     out = []
     for p in paths:
         path = Path(p)
         if path.is_dir():
-            out += sorted(str(f) for f in path.iterdir() if f.is_file() and f.suffix.lower() in PROGRAM_SUFFIXES)
+            found = []
+            for folder, subfolders, files in os.walk(path):
+                subfolders.sort()
+                found += [os.path.join(folder, f) for f in files if Path(f).suffix.lower() in PROGRAM_SUFFIXES]
+            out += sorted(found)
         elif path.is_file():
             out.append(str(path))
         else:

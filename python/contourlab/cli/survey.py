@@ -17,13 +17,13 @@ def register(sub) -> None:
     p = sub.add_parser(
         "survey",
         help="run many programs under several controllers and summarise who wins",
-        description="Run every program (files, or directories of .ngc/.nc/.gcode/.tap files) under each "
+        description="Run every program (files, or directories searched with their sub-directories for .ngc/.nc/.gcode/.tap files) under each "
         "controller on a local process pool, print one table of max contour error per program and "
         "controller, and a summary: programs each controller wins, its worst and median ratio to the best, "
         "and the runs that faulted (following error, divergence, end point, unstable tuning) or could not "
         "be read. --json and --csv save every run's metrics.",
     )
-    p.add_argument("programs", nargs="+", metavar="PROGRAM", help="G-code files or directories of them")
+    p.add_argument("programs", nargs="+", metavar="PROGRAM", help="G-code files, or directories searched with their sub-directories")
     add_machine_options(p)
     p.add_argument("--controllers", default="p,pff,rhc", metavar="LIST",
                    help="comma-separated controllers, as for compare (default: %(default)s)")
