@@ -64,7 +64,7 @@ def test_planning_errors_are_not_gcode_errors():
     with pytest.raises(cl.PlanningError) as info:
         cl.plan(cl.parse_gcode("G1 Z1 F600\n", filename="z.nc"), "paper-xy")
     assert not isinstance(info.value, cl.GCodeError) and isinstance(info.value, cl.UserError)
-    assert str(info.value).startswith("z.nc:1:1: program moves Z")
+    assert str(info.value).startswith("z.nc:1:1: error: program moves Z")  # read as a GCodeError reads
 
 
 def test_simulate_takes_a_controller_name():

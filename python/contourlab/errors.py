@@ -76,7 +76,7 @@ class PlanningError(_ProgramPlaceError):
         if not self.line:
             return self.message
         where = f"{self.file or '<string>'}:{self.line}" + (f":{self.column}" if self.column else "")
-        return f"{where}: {self.message}"
+        return f"{where}: error: {self.message}"  # as a GCodeError reads, wherever it is printed
 
 
 class OptionError(UserError):
@@ -168,9 +168,6 @@ def in_flags(message: str) -> str:
 
 def report(exc: UserError) -> str:
     """The one line the CLI prints for a user error (settings named as the CLI's flags)."""
-    if isinstance(exc, GCodeError):
+    if isinstance(exc, GCodeError) or (isinstance(exc, PlanningError) and exc.line):
         return str(exc)
-    if isinstance(exc, PlanningError) and exc.line:
-        where = f"{exc.file or '<string>'}:{exc.line}" + (f":{exc.column}" if exc.column else "")
-        return f"{where}: error: {exc.message}"
     return f"contourlab: error: {in_flags(str(exc))}"
