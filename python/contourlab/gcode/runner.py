@@ -236,7 +236,7 @@ def _plain_arc(match, ip, cx, cy, cz, ox, oy, oz, feed_rate, motion_mode, scale,
         center = arc_center(motion, 2, (cx, cy, cz), end, ijk, None, False, scale, ip.inch, (ox, oy, oz), ())
     except LineError:
         return None
-    ip.cycle_il_flag = False  # as _arc: a motion that is not a cycle ends a cycle series
+    ip._end_cycle_series()  # as _arc: a motion that is not a cycle ends a cycle series
     return motion, line_feed, end[0], end[1], end[2], center
 
 
