@@ -372,10 +372,68 @@ def test_ctrl_c_leaves_a_readable_rrd_and_no_half_outputs(tmp_path, command):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.nc", "x.rrd"]
     verify(rrd)
     temporal, static = read_rrd(rrd)
-    rows = len(temporal["/p/contour_error"]["step"])
-    assert 0 < rows < 3_000 * 2 * math.pi * 20 / 100 / 1e-3  # some, not all, of the program
-    np.testing.assert_array_equal(temporal["/p/contour_error"]["step"], np.arange(rows))
-    for entity in ("/p/tracking_error/X", "/p/command/Y", "/p/feed"):
-        assert len(temporal[entity]["step"]) == rows
+    # An hour at 1 kHz is thinned to each bucket's smallest and largest value (recording.py,
+    # SCALAR_MAX_BUCKETS): every bucket up to the interruption is there, none skipped.
+    from contourlab.gcode import parse_gcode
+    from contourlab.recording import SCALAR_MAX_BUCKETS
+    from contourlab.simulation import settle_time
+
+    machine = Machine.preset("mill-xyz")
+    total = plan(parse_gcode(LONG_PROGRAM), machine).n_steps + round(settle_time(machine) / machine.ts)
+    bucket = math.ceil(total / SCALAR_MAX_BUCKETS)
+    assert bucket > 1
+    for entity in ("/p/contour_error", "/p/tracking_error/X", "/p/command/Y", "/p/feed"):
+        steps = temporal[entity]["step"]
+        assert 0 < steps[-1] < total - 1  # some, not all, of the program
+        assert np.all(np.diff(steps) > 0)
+        np.testing.assert_array_equal(np.unique(steps // bucket), np.arange(steps[-1] // bucket + 1))
+        assert len(steps) <= 4 * (steps[-1] // bucket + 1)  # two a bucket (four where a chunk splits one)
     assert "/program/path" in static
     assert "/p/metrics" not in static  # the run never finished
+
+
+def test_bucket_extremes_are_each_buckets_minimum_and_maximum():
+    from contourlab.recording import bucket_extremes
+
+    rng = np.random.default_rng(3)
+    steps = np.arange(1000, 1733)  # a chunk that starts and ends inside buckets
+    values = rng.normal(size=steps.size)
+    values[[5, 400]] = np.nan  # NaN counts as the largest
+    kept = bucket_extremes(steps, values, 16, last_step=1732)
+    assert np.all(np.diff(kept) > 0)
+    expected = {len(steps) - 1}
+    for b in np.unique(steps // 16):  # brute force, bucket by bucket
+        idx = np.flatnonzero(steps // 16 == b)
+        v = values[idx]
+        expected.add(int(idx[np.nanargmin(v)]))
+        expected.add(int(idx[np.argmax(np.where(np.isnan(v), np.inf, v))]))
+    assert set(kept.tolist()) == expected
+
+
+def test_a_long_run_is_thinned_to_each_buckets_extremes_and_keeps_its_peaks(tmp_path, monkeypatch, planned_xy):
+    import contourlab.recording as recording
+
+    spec = ControllerSpec("p")
+    run = simulate(planned_xy, spec)
+    steps = run.metrics.steps
+    monkeypatch.setattr(recording, "SCALAR_MAX_BUCKETS", steps // 37)  # as a run of 37x the limit
+    rrd = tmp_path / "thin.rrd"
+    with Recording(rrd, planned_xy, [spec]) as rec:
+        run = simulate(planned_xy, spec, on_chunk=rec.chunk_logger(spec), chunk_steps=500)
+        rec.log_metrics(spec, run.metrics)
+    verify(rrd)
+    temporal, _ = read_rrd(rrd)
+    bucket = -(-steps // (steps // 37))
+    ce = temporal["/p/contour_error"]
+    assert len(ce["step"]) <= 2 * (steps // bucket + 1) + 1 + 2 * (steps // 500 + 1)
+    assert len(ce["step"]) < steps / 10
+    # every kept row is the run's own value at that step, and nothing above or below survives
+    np.testing.assert_array_equal(scalars(temporal, "/p/contour_error"), run.contour_error[ce["step"]])
+    assert scalars(temporal, "/p/contour_error").max() == run.contour_error.max()
+    assert ce["step"][-1] == steps - 1
+    for i, a in enumerate(planned_xy.machine.axis_names):
+        tracking = run.reference[:, i] - run.position[:, i]
+        got = scalars(temporal, f"/p/tracking_error/{a}")
+        assert (got.min(), got.max()) == (tracking.min(), tracking.max())
+        command = scalars(temporal, f"/p/command/{a}")
+        assert (command.min(), command.max()) == (run.command[:, i].min(), run.command[:, i].max())

@@ -37,7 +37,9 @@ Timelines ``time`` (duration, exactly ``k * Ts``) and ``step`` (sequence, ``k``)
     (:func:`~contourlab.presentation.error_magnification`), at most
     :data:`~contourlab.presentation.MAGNIFIED_MAX_POINTS` samples, broken outside feed moves.
 ``/<c>/contour_error``
-    Distance to the exact programmed path, mm, one row per control step.
+    Distance to the exact programmed path, mm, one row per control step (in a run of more than
+    :data:`SCALAR_MAX_BUCKETS` steps, this and every signal below keep the smallest and the
+    largest value of each bucket of steps: :func:`bucket_extremes`).
 ``/<c>/contour_error_log10``
     log10 of it (mm), floored at 1 nm: the plot in which every run is readable at once.
 ``/<c>/tracking_error/<axis>``
@@ -103,6 +105,13 @@ TOOL_PIECE_POINTS = 100
 TOOL_MAX_POINTS = 1_000_000
 #: Most points per controller of the 2-D tool path: a drawing, a few per screen pixel.
 TOOL_2D_MAX_POINTS = 100_000
+
+#: Most buckets per plotted signal (contour error, tracking error, command, feed). Up to this
+#: many steps (100 s at 1 kHz) every step is a row; a longer run keeps the smallest and the
+#: largest value of each bucket of ``ceil(steps / SCALAR_MAX_BUCKETS)`` consecutive steps, so
+#: every peak survives and a signal has at most about twice this many rows (a ten-minute
+#: program under four controllers was 500 MB at every step).
+SCALAR_MAX_BUCKETS = 100_000
 
 #: Steps per logged chunk when a finished run is recorded afterwards (:meth:`Recording.log_run`).
 LOG_RUN_CHUNK_STEPS = 65536
@@ -207,6 +216,18 @@ def _pieces(points: np.ndarray, steps: np.ndarray, size: int):
     return out
 
 
+def bucket_extremes(steps: np.ndarray, values: np.ndarray, bucket: int, last_step: int) -> np.ndarray:
+    """Indices, in step order, of the smallest and the largest value in each bucket of
+    ``bucket`` consecutive steps (``steps // bucket``), and of ``last_step`` if present: what a
+    thinned plot keeps so that no peak is lost. NaN sorts as the largest value."""
+    group = steps // bucket
+    order = np.lexsort((values, group))  # by bucket, then by value
+    grouped = group[order]
+    first = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]])
+    last = np.r_[first[1:] - 1, grouped.size - 1]
+    return np.unique(np.concatenate([order[first], order[last], np.flatnonzero(steps == last_step)]))
+
+
 class Recording:
     """A Rerun recording of one command's runs, streamed to an ``.rrd`` file.
 
@@ -255,6 +276,7 @@ class Recording:
         total = self._program_steps + int(round(settle / machine.ts))
         self._total_steps = total
         self._tool_stride = max(1, math.ceil(total / TOOL_MAX_POINTS))
+        self._scalar_bucket = max(1, math.ceil(total / SCALAR_MAX_BUCKETS))
         self._tool_2d_stride = self._tool_stride * max(1, math.ceil(total / self._tool_stride / TOOL_2D_MAX_POINTS))
         self._magnified_stride = max(1, math.ceil(total / MAGNIFIED_MAX_POINTS))
 
@@ -385,6 +407,8 @@ class Recording:
             f"simulated {self._total_steps} per run (+{settle * m.ts:.3g} s settling)  \n"
             f"**paths** in {name}; each run's contour error magnified by the factor in its title "
             f"(the largest 1 % clipped at {PEAK_SHARE * self._extent:.3g} mm)"
+            + (f"  \n**plots** keep the smallest and the largest value of every {self._scalar_bucket} steps "
+               f"({self._scalar_bucket * m.ts * 1e3:g} ms), so no peak is lost" if self._scalar_bucket > 1 else "")
         )
 
     def _log_styles(self, s: _Stream) -> None:
@@ -556,11 +580,17 @@ class Recording:
                     rr.TimeColumn("step", sequence=steps)]
 
         at_k = index(k)
+        bucket = self._scalar_bucket
+        last_step = self._total_steps - 1
 
         def scalars(entity, values):
-            rec.send_columns(entity, indexes=at_k,
-                             columns=rr.Scalars.columns(scalars=np.ascontiguousarray(values, dtype=np.float64)),
-                             strict=True)
+            values = np.ascontiguousarray(values, dtype=np.float64)
+            if bucket > 1:
+                kept = bucket_extremes(k, values, bucket, last_step)
+                rec.send_columns(entity, indexes=index(k[kept]), columns=rr.Scalars.columns(scalars=values[kept]),
+                                 strict=True)
+                return
+            rec.send_columns(entity, indexes=at_k, columns=rr.Scalars.columns(scalars=values), strict=True)
 
         ce = np.asarray(chunk.contour_error, dtype=float)
         scalars(layout.contour_error(name), ce)
