@@ -90,16 +90,18 @@ def valid_program(draw) -> str:
     return "\n".join(lines) + "\n"
 
 
-def check_outcome(text: str) -> None:
-    """Only GCodeError (on a real line and column) or a Program the core can build."""
+def check_outcome(text: str, **parse_options):
+    """Only GCodeError (on a real line and column) or a Program the core can build; returns the
+    Program, or None for a GCodeError."""
     try:
-        program = parse_gcode(text, filename="fuzz.nc")
+        program = parse_gcode(text, filename="fuzz.nc", **parse_options)
     except GCodeError as exc:
         nlines = text.count("\n") + 1
         assert 1 <= exc.line <= nlines, (exc.line, str(exc))
         assert exc.column >= 1, str(exc)
         assert exc.file == "fuzz.nc"
         assert str(exc).startswith(f"fuzz.nc:{exc.line}:{exc.column}: error: ")
+        return None
     else:
         n = len(program)
         for name in ("start", "end", "center"):
@@ -109,6 +111,7 @@ def check_outcome(text: str) -> None:
         assert (program.turns >= 0).all()
         path = build_path(program)  # validated arcs never have a zero radius
         assert np.isfinite(np.asarray(path.lengths)).all()
+        return program
 
 
 _ALPHABET = "GXYZIJKRFPMSTNO0123456789.-+ \t()%;/#[]@^$!\n\r" + "Ωé\u2028\x00\x0b"
@@ -262,16 +265,7 @@ _LANGUAGE_LINES = [
 def test_language_soup_gives_gcode_errors_or_valid_programs(lines, edits):
     # loops and subroutines in any order and nesting, with junk inserted: only GCodeErrors on
     # real lines, never a hang (the iteration limit) or another exception
-    text = _with_junk(lines, edits)
-    try:
-        program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
-    except GCodeError as exc:
-        assert 1 <= exc.line <= text.count("\n") + 1, str(exc)
-        assert exc.column >= 1, str(exc)
-        assert exc.file == "fuzz.nc"
-    else:
-        assert np.isfinite(program.end).all()
-        build_path(program)
+    check_outcome(_with_junk(lines, edits), max_loop_iterations=2000)
 
 
 _AXES_LINES = [
@@ -297,14 +291,10 @@ def test_extra_axes_and_rotation_soup_gives_gcode_errors_or_valid_programs(lines
     from contourlab.machine import Axis, Machine
     from contourlab.planner import plan
 
-    text = _with_junk(lines, edits)
-    try:
-        program = parse_gcode(text, filename="fuzz.nc", max_loop_iterations=2000)
-    except GCodeError as exc:
-        assert 1 <= exc.line <= text.count("\n") + 1, str(exc)
-        assert exc.column >= 1, str(exc)
+    program = check_outcome(_with_junk(lines, edits), max_loop_iterations=2000)
+    if program is None:
         return
-    assert np.isfinite(program.end).all() and np.isfinite(program.extra_end).all()
+    assert np.isfinite(program.extra_end).all()
     assert program.extra_end.shape == (len(program), len(program.extra_axes))
     build_path(program)
     moved = "".join(a for a in program.axes_used if a in "ABCUVW")[:3]
