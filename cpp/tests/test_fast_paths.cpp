@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "check.hpp"
@@ -16,28 +17,26 @@ TEST_CASE("period map equals the RK4 sub-steps it composes") {
         AxisPlantParams m;
         m.order = order;
         PlantPeriodMap map;
+        // 400 periods of the map beside 5 RK4 sub-steps each: (mapped, sub-stepped) states.
+        auto map_and_substeps = [&]() {
+            AxisPlantState a{1.0, 20.0, -3000.0}, b = a;
+            for (int k = 0; k < 400; ++k) {
+                const double vc = std::sin(0.03 * k) * 4.0;
+                advance(map, a, vc);
+                for (int j = 0; j < 5; ++j) rk4_step(m, b, vc, (5 * k + j) * 2e-4, 2e-4);
+            }
+            CHECK_NEAR(a.p, b.p, 1e-11 * (1 + std::abs(b.p)));
+            CHECK_NEAR(a.v, b.v, 1e-10 * (1 + std::abs(b.v)));
+            return std::make_pair(a, b);
+        };
         CHECK(period_map(m, 2e-4, 5, map));
-        AxisPlantState a{1.0, 20.0, -3000.0}, b = a;
-        for (int k = 0; k < 400; ++k) {
-            const double vc = std::sin(0.03 * k) * 4.0;
-            advance(map, a, vc);
-            for (int j = 0; j < 5; ++j) rk4_step(m, b, vc, (5 * k + j) * 2e-4, 2e-4);
-        }
-        CHECK_NEAR(a.p, b.p, 1e-11 * (1 + std::abs(b.p)));
-        CHECK_NEAR(a.v, b.v, 1e-10 * (1 + std::abs(b.v)));
+        const auto [a, b] = map_and_substeps();
         CHECK_NEAR(a.a, b.a, 1e-8 * (1 + std::abs(b.a)));
         // Viscous friction is linear in the velocity, held over each sub-step as rk4_step holds
         // it: the map still composes the sub-steps exactly.
         m.viscous_v_per_mm_s = 0.01;
         CHECK(period_map(m, 2e-4, 5, map));
-        AxisPlantState c{1.0, 20.0, -3000.0}, d = c;
-        for (int k = 0; k < 400; ++k) {
-            const double vc = std::sin(0.03 * k) * 4.0;
-            advance(map, c, vc);
-            for (int j = 0; j < 5; ++j) rk4_step(m, d, vc, (5 * k + j) * 2e-4, 2e-4);
-        }
-        CHECK_NEAR(c.p, d.p, 1e-11 * (1 + std::abs(d.p)));
-        CHECK_NEAR(c.v, d.v, 1e-10 * (1 + std::abs(d.v)));
+        map_and_substeps();
         // Coulomb friction depends on the velocity's sign, a load on time: no map.
         m.coulomb_v = 0.05;
         CHECK(!period_map(m, 2e-4, 5, map));
