@@ -1,10 +1,18 @@
-"""The JSON a CLI command writes, for tests that check what it reports."""
+"""The CLI run in-process, and the JSON a command writes, for tests that check what it reports."""
 
 from __future__ import annotations
 
 import json
 
 from contourlab.cli import main
+
+
+def cli(capsys, *argv):
+    """Run the CLI in-process: (exit code, stdout, stderr); a traceback fails the test."""
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return code, out, err
 
 
 def check_json(tmp_path, text, *options, name="p.ngc"):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from contourlab.cli import main
+from cli_json import cli as run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE = ROOT / "gcode" / "paper" / "circle.nc"
@@ -16,9 +16,7 @@ LINE = "G21 G90 G17\nG0 X0 Y0\nG1 X20 Y0 F6000\nM2\n"
 
 def cli(capsys, *argv):
     """(exit code, stdout, the one stderr line)."""
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
+    code, out, err = run_cli(capsys, *argv)
     lines = err.splitlines()
     assert code == 0 or len(lines) == 1, err
     return code, out, lines[0] if lines else ""

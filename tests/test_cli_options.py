@@ -13,7 +13,7 @@ import pytest
 
 import contourlab
 from contourlab import ControllerSpec, Machine, parse_file, plan, simulate
-from contourlab.cli import main
+from cli_json import cli
 
 PROGRAM = "G21 G90 G17\nG1 X20 Y10 F3000\nG2 X30 Y0 I5 J-5\nM2\n"
 TUNING = {"--horizon": ("horizon", "7", 7), "--q": ("q", "400", 400.0), "--s": ("s", "3000", 3000.0),
@@ -25,12 +25,6 @@ def program(tmp_path):
     p = tmp_path / "part.nc"
     p.write_text(PROGRAM)
     return p
-
-
-def cli(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def metrics_without_wall(d):

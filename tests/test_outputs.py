@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 import contourlab
-from contourlab.cli import main
 from contourlab.errors import OutputError
 from contourlab.output import check_outputs, figure_format, write_atomic, write_json, write_npz
 from guard import HANG_GUARD_S
+from cli_json import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = "G21 G90 G17\nG0 X0 Y0\nG1 X20 Y0 F6000\nM2\n"
@@ -35,14 +35,6 @@ def program(tmp_path):
     p = tmp_path / "victim.nc"
     p.write_text(SHORT)
     return p
-
-
-def cli(capsys, *argv):
-    """Run the CLI in-process: (exit code, stdout, stderr); a traceback fails the test."""
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    return code, out, err
 
 
 # -- refused before simulating -------------------------------------------------------------------
