@@ -103,6 +103,15 @@ def small_program(filename="small"):
                                 dwell=dwell, filename=filename)
 
 
+def streamed_run(rrd, planned, spec, chunk_steps):
+    """One run simulated while it is recorded to ``rrd`` (chunks of ``chunk_steps``), its
+    metrics logged; the file must verify. Returns the run."""
+    with Recording(rrd, planned, [spec]) as rec:
+        run = simulate(planned, spec, on_chunk=rec.chunk_logger(spec), chunk_steps=chunk_steps)
+        rec.log_metrics(spec, run.metrics)
+    verify(rrd)
+    return run
+
 @pytest.fixture(scope="module")
 def planned_xy():
     return plan(small_program(), Machine.preset("paper-xy"))
@@ -179,10 +188,7 @@ def test_streamed_recording_matches_the_run(tmp_path, request, machine_fixture):
     spec = ControllerSpec("p")
     rrd = tmp_path / "run.rrd"
     # Small chunks so that the tool path is streamed across several chunks.
-    with Recording(rrd, planned, [spec]) as rec:
-        run = simulate(planned, spec, on_chunk=rec.chunk_logger(spec), chunk_steps=97)
-        rec.log_metrics(spec, run.metrics)
-    verify(rrd)
+    run = streamed_run(rrd, planned, spec, chunk_steps=97)
     temporal, static = read_rrd(rrd)
     steps = run.metrics.steps
     axes = planned.machine.axis_names
@@ -418,10 +424,7 @@ def test_a_long_run_is_thinned_to_each_buckets_extremes_and_keeps_its_peaks(tmp_
     steps = run.metrics.steps
     monkeypatch.setattr(recording, "SCALAR_MAX_BUCKETS", steps // 37)  # as a run of 37x the limit
     rrd = tmp_path / "thin.rrd"
-    with Recording(rrd, planned_xy, [spec]) as rec:
-        run = simulate(planned_xy, spec, on_chunk=rec.chunk_logger(spec), chunk_steps=500)
-        rec.log_metrics(spec, run.metrics)
-    verify(rrd)
+    run = streamed_run(rrd, planned_xy, spec, chunk_steps=500)
     temporal, _ = read_rrd(rrd)
     bucket = -(-steps // (steps // 37))
     ce = temporal["/p/contour_error"]
