@@ -583,18 +583,21 @@ class Recording:
         bucket = self._scalar_bucket
         last_step = self._total_steps - 1
 
-        def scalars(entity, values):
+        def scalars(entity, values, kept=None):
+            """``kept``: rows already chosen for a signal with the same order (a monotone function of it)."""
             values = np.ascontiguousarray(values, dtype=np.float64)
             if bucket > 1:
-                kept = bucket_extremes(k, values, bucket, last_step)
+                kept = bucket_extremes(k, values, bucket, last_step) if kept is None else kept
                 rec.send_columns(entity, indexes=index(k[kept]), columns=rr.Scalars.columns(scalars=values[kept]),
                                  strict=True)
-                return
+                return kept
             rec.send_columns(entity, indexes=at_k, columns=rr.Scalars.columns(scalars=values), strict=True)
+            return None
 
         ce = np.asarray(chunk.contour_error, dtype=float)
-        scalars(layout.contour_error(name), ce)
-        scalars(layout.contour_error_log10(name), np.log10(np.maximum(ce, layout.CONTOUR_ERROR_FLOOR_MM)))
+        kept = scalars(layout.contour_error(name), ce)
+        # The floored log10 never reverses the order: the contour error's extremes are its extremes.
+        scalars(layout.contour_error_log10(name), np.log10(np.maximum(ce, layout.CONTOUR_ERROR_FLOOR_MM)), kept)
         tracking = np.asarray(chunk.reference, dtype=float) - pos
         command = np.asarray(chunk.command, dtype=float)
         for i, a in enumerate(self.axis_names):
