@@ -111,8 +111,7 @@ double distance_to_piece(const Vector3& v, const Vector3& a, const Vector3& b) {
 }
 }  // namespace
 
-void Simulation::watch_corners(int reference_segment) {
-    const Vector3 tool = embed(position_);
+void Simulation::watch_corners(const Vector3& tool, int reference_segment) {
     const Vector3 last = recent_count_ ? recent_[(recent_next_ + kRecentSteps - 1) % kRecentSteps] : tool;
     // Newly reached: measure the tool's last few steps too (it may lead the reference).
     while (watch_next_ < corners_.size() && corners_[watch_next_].segment < reference_segment) {
@@ -170,11 +169,11 @@ void Simulation::sense() {
     }
 }
 
-double Simulation::measure_contour(int reference_segment, double reference_arc, bool want_foot) {
+double Simulation::measure_contour(const Vector3& tool, int reference_segment, double reference_arc, bool want_foot) {
     const bool extras = path_->extra_count() > 0;
     if (extras) embed_extras(position_, extra_true_);
     const FootPoint& foot =
-        true_feet_.update(embed(position_), reference_segment, reference_arc, extras ? extra_true_ : nullptr);
+        true_feet_.update(tool, reference_segment, reference_arc, extras ? extra_true_ : nullptr);
     if (want_foot) {
         // With ideal sensors the measured position is the true one, and the same search
         // from the same previous foot point gives the same answer.
@@ -276,8 +275,9 @@ SimulationStatus Simulation::run(const Eigen::Ref<const RowMatrix>& reference, c
         sense();
         double contour = std::numeric_limits<double>::quiet_NaN();
         if (path_) {
-            contour = measure_contour(segment[k], arc[k], want_foot);
-            if (!corners_.empty()) watch_corners(segment[k]);
+            const Vector3 tool = embed(position_);
+            contour = measure_contour(tool, segment[k], arc[k], want_foot);
+            if (!corners_.empty()) watch_corners(tool, segment[k]);
             ctx.foot = want_foot ? (feet_equal_ ? &true_feet_.foot() : &measured_feet_.foot()) : nullptr;
         }
         ctx.k = steps_;

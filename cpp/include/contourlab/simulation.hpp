@@ -123,8 +123,9 @@ private:
     void embed_extras(const AxisVector& position, double* out) const;
     // The sensors at the start of a step: true and measured positions and velocities.
     void sense();
-    // The true contour error, and the measured foot point for a controller that needs it.
-    double measure_contour(int reference_segment, double reference_arc, bool want_foot);
+    // The true contour error of the tool (the true position in X Y Z, embed()), and the
+    // measured foot point for a controller that needs it.
+    double measure_contour(const Vector3& tool, int reference_segment, double reference_arc, bool want_foot);
     // Vc from the controller's correction and the P loops, through the drives' limits;
     // false when it or the state is not finite.
     bool command(const double* reference);
@@ -135,8 +136,9 @@ private:
     // The corners of the path, found once.
     void find_corners();
     // Corners the reference has reached join the watched ones; every watched corner measures
-    // the tool's latest stretch of path; those a lag window old are done.
-    void watch_corners(int reference_segment);
+    // the tool's latest stretch of path (tool: the true position in X Y Z); those a lag
+    // window old are done.
+    void watch_corners(const Vector3& tool, int reference_segment);
 
     MachineModel machine_;
     std::shared_ptr<const Path> path_;
