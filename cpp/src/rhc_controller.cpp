@@ -125,17 +125,24 @@ std::unique_ptr<detail::RhcKernelBase> make_kernel(const detail::RhcModel& model
     }
 }
 
-// The model of the axes in mask (bit a: axis a), in axis order.
+// The axes in mask (bit a: axis a) of n_axes, in axis order, into axes; returns their count.
+int axes_in(unsigned mask, int n_axes, int (&axes)[kMaxAxes]) {
+    int m = 0;
+    for (int a = 0; a < n_axes; ++a)
+        if ((mask >> a) & 1u) axes[m++] = a;
+    return m;
+}
+
+// The model of the axes in mask, in axis order.
 detail::RhcModel sub_model(const detail::RhcModel& full, unsigned mask) {
     detail::RhcModel m = full;
-    int q = 0;
-    for (int a = 0; a < full.axes; ++a) q += (mask >> a) & 1u;
+    int axes[kMaxAxes];
+    const int q = axes_in(mask, full.axes, axes);
     m.axes = q;
     for (auto [dst, src] : {std::pair{&m.a11, &full.a11}, {&m.a12, &full.a12}, {&m.a21, &full.a21},
                             {&m.a22, &full.a22}, {&m.bp, &full.bp}, {&m.bv, &full.bv}, {&m.r, &full.r}}) {
         dst->resize(q);
-        for (int a = 0, j = 0; a < full.axes; ++a)
-            if ((mask >> a) & 1u) (*dst)[j++] = (*src)[a];
+        for (int j = 0; j < q; ++j) (*dst)[j] = (*src)[axes[j]];
     }
     return m;
 }
@@ -301,9 +308,7 @@ void RhcController::solve_group(unsigned mask, const ControlContext& ctx, AxisVe
         kernel.solve(stages, *ctx.position, *ctx.velocity, z_, u);
     } else {
         int axes[kMaxAxes];
-        int m = 0;
-        for (int a = 0; a < n_axes_; ++a)
-            if ((mask >> a) & 1u) axes[m++] = a;
+        const int m = axes_in(mask, n_axes_, axes);
         const int rows = settings_.horizon + 1;
         for (int i = 0; i < rows; ++i)
             for (int j = 0; j < m; ++j) {
@@ -337,9 +342,7 @@ void RhcController::limit_command(unsigned mask, const detail::RhcKernelBase& ke
     // stage's quadratic (u - u*)^T G_0 (u - u*): G_0 couples the axes, so an axis held at its
     // limit moves the others to keep the tool on the path rather than each being clipped.
     int axes[kMaxAxes];
-    int m = 0;
-    for (int a = 0; a < n_axes_; ++a)
-        if ((mask >> a) & 1u) axes[m++] = a;
+    const int m = axes_in(mask, n_axes_, axes);
     AxisVector lo(m), hi(m), unconstrained(m), limited(m);
     bool outside = false;
     for (int j = 0; j < m; ++j) {
